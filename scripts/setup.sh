@@ -1,32 +1,48 @@
 #!/usr/bin/env bash
-# Installs what the build and tests need on a fresh machine, then does nothing else:
-#  - libclang (bindgen in fmi-sys needs it), via apt when missing and running as root;
-#  - a Python virtual environment in target/venv with fmpy, pytest and plotting.
-# Safe to rerun: it only installs what is missing.
+# Installs what the build and the tests need on a fresh machine, then does nothing else.
+# System packages (Debian/Ubuntu names), each only when missing:
+#   libclang-dev      bindgen in fmi-sys loads libclang (libclang-cpp does not count)
+#   pkg-config, libfontconfig1-dev, fonts-dejavu-core   plot labels (plotters)
+#   valgrind          scripts/valgrind.sh, run by the test command
+#   python3-venv      creating target/venv (ensurepip)
+# then a Python virtual environment in target/venv with scripts/requirements.txt.
+# As root it installs everything missing in one apt-get call; otherwise it names every
+# missing package in one message and exits 1. Safe to rerun.
+# SETUP_DRY_RUN=1 prints what is missing and exits (0 when nothing is); SETUP_UID
+# pretends another user id (tests).
 set -euo pipefail
 cd "$(dirname "$0")/.."
+. scripts/lib/detect.sh
 
-have_libclang() {
-  ls /usr/lib/llvm-*/lib/libclang*.so* >/dev/null 2>&1 || ls /usr/lib/x86_64-linux-gnu/libclang*.so* >/dev/null 2>&1
-}
-if ! have_libclang; then
-  if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null; then
-    echo "setup: installing libclang-dev (needed by bindgen in fmi-sys)"
-    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq libclang-dev >/dev/null
-  else
-    echo "setup: libclang is missing; install libclang-dev (root needed)" >&2
-    exit 1
-  fi
+PY=${PYTHON:-python3}
+missing=()
+if ! find_libclang >/dev/null; then missing+=(libclang-dev); fi
+if ! command -v pkg-config >/dev/null 2>&1; then missing+=(pkg-config); fi
+if ! have_dejavu_fontconfig; then missing+=(libfontconfig1-dev fonts-dejavu-core); fi
+if ! command -v valgrind >/dev/null 2>&1; then missing+=(valgrind); fi
+if ! have_python_venv "$PY"; then missing+=(python3-venv); fi
+if [ ${#missing[@]} -gt 0 ]; then
+  # deduplicate, keep order
+  mapfile -t missing < <(printf '%s\n' "${missing[@]}" | awk '!seen[$0]++')
 fi
 
-# Plots are drawn with plotters, which finds fonts through fontconfig.
-if ! { pkg-config --exists fontconfig 2>/dev/null && fc-list 2>/dev/null | grep -qi dejavu; }; then
-  if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null; then
-    echo "setup: installing fontconfig and DejaVu fonts (plot labels)"
-    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq \
-      libfontconfig1-dev fonts-dejavu-core pkg-config >/dev/null
+if [ "${SETUP_DRY_RUN:-0}" = 1 ]; then
+  if [ ${#missing[@]} -gt 0 ]; then echo "missing: ${missing[*]}"; else echo "missing: none"; fi
+  exit 0
+fi
+
+if [ ${#missing[@]} -gt 0 ]; then
+  if [ "${SETUP_UID:-$(id -u)}" = 0 ] && command -v apt-get >/dev/null 2>&1; then
+    echo "setup: installing ${missing[*]}"
+    apt-get update -qq
+    DEBIAN_FRONTEND=noninteractive apt-get install -y -qq "${missing[@]}" >/dev/null
   else
-    echo "setup: fontconfig development files or DejaVu fonts missing; install libfontconfig1-dev fonts-dejavu-core" >&2
+    echo "setup: missing system packages: ${missing[*]}" >&2
+    echo "setup: install them as root, e.g.: sudo apt-get install ${missing[*]}" >&2
+    exit 1
+  fi
+  if ! find_libclang >/dev/null; then
+    echo "setup: libclang-dev is installed but no libclang shared library was found; set LIBCLANG_PATH" >&2
     exit 1
   fi
 fi
@@ -36,7 +52,7 @@ REQ=scripts/requirements.txt
 if [ ! -x "$VENV/bin/python" ]; then
   echo "setup: creating $VENV"
   mkdir -p target
-  python3 -m venv "$VENV"
+  "$PY" -m venv "$VENV"
 fi
 stamp="$VENV/.requirements-installed"
 if [ ! -f "$stamp" ] || ! cmp -s "$REQ" "$stamp"; then
