@@ -2,7 +2,7 @@
 <fmiModelDescription
   fmiVersion="2.0"
   modelName="PistonLubrication"
-  guid="{85b4673e-1254-a4c4-d5ec-71c0a1fa6ceb}"
+  guid="{c19627c3-3b33-d20b-1b51-892d4d9ebb0c}"
   description="Piston skirt tribodynamics: average Reynolds equation (Patir-Cheng flow factors, Greenwood-Tripp contact) on the skirt coupled to a crank-rod-piston multibody model"
   version="0.1.0"
   generationTool="piston-lubrication 0.1.0 (fmu::model_description_xml)"
@@ -302,7 +302,7 @@
       <Unknown index="7" dependencies=""/>
       <Unknown index="8" dependencies=""/>
       <Unknown index="9" dependencies=""/>
-      <Unknown index="10" dependencies=""/>
+      <Unknown index="10" dependencies="2" dependenciesKind="dependent"/>
       <Unknown index="11" dependencies=""/>
       <Unknown index="12" dependencies=""/>
       <Unknown index="13" dependencies=""/>
@@ -310,10 +310,10 @@
       <Unknown index="15" dependencies=""/>
       <Unknown index="16" dependencies=""/>
       <Unknown index="17" dependencies=""/>
-      <Unknown index="18" dependencies=""/>
-      <Unknown index="19" dependencies=""/>
-      <Unknown index="20" dependencies=""/>
-      <Unknown index="21" dependencies=""/>
+      <Unknown index="18" dependencies="2" dependenciesKind="dependent"/>
+      <Unknown index="19" dependencies="2" dependenciesKind="dependent"/>
+      <Unknown index="20" dependencies="2" dependenciesKind="dependent"/>
+      <Unknown index="21" dependencies="2" dependenciesKind="dependent"/>
     </Outputs>
     <InitialUnknowns>
       <Unknown index="3"/>

@@ -741,12 +741,36 @@ fn model_description_with_guid(guid: &str) -> String {
         .filter(|(_, v)| v.causality == Causality::Output)
         .map(|(i, _)| i + 1)
         .collect();
+    let input_index = |id: InputId| {
+        vars.iter()
+            .position(|v| v.slot == Slot::Input(id))
+            .map(|i| i + 1)
+    };
     let _ = writeln!(x, "  <ModelStructure>");
     let _ = writeln!(x, "    <Outputs>");
     for i in &outputs {
-        // Outputs are computed from the state at the end of each step; setting an input
-        // does not change them until the next fmi2DoStep: no direct feedthrough.
-        let _ = writeln!(x, "      <Unknown index=\"{i}\" dependencies=\"\"/>");
+        // Outputs of the state alone have no direct feedthrough; the mechanism's
+        // algebraic outputs follow gasForce set at the same instant
+        // (OutputId::feeds_through, docs/fmi.md).
+        let deps: Vec<String> = match vars[i - 1].slot {
+            Slot::Output(id) => id
+                .feeds_through()
+                .iter()
+                .filter_map(|&input| input_index(input))
+                .map(|k| k.to_string())
+                .collect(),
+            _ => Vec::new(),
+        };
+        if deps.is_empty() {
+            let _ = writeln!(x, "      <Unknown index=\"{i}\" dependencies=\"\"/>");
+        } else {
+            let kinds = vec!["dependent"; deps.len()].join(" ");
+            let _ = writeln!(
+                x,
+                "      <Unknown index=\"{i}\" dependencies=\"{}\" dependenciesKind=\"{kinds}\"/>",
+                deps.join(" ")
+            );
+        }
     }
     let _ = writeln!(x, "    </Outputs>");
     let _ = writeln!(x, "    <InitialUnknowns>");

@@ -4,9 +4,9 @@
 mod common;
 
 use common::*;
-use fmi::fmi2::instance::Common;
+use fmi::fmi2::instance::{CoSimulation, Common};
 use fmi::fmi2::schema::{Causality, ScalarVariableElement, Variability};
-use fmi::traits::{FmiImport, FmiInstance};
+use fmi::traits::{FmiImport, FmiInstance, FmiStatus};
 use piston_lubrication::model::variables::{all_variables, Causality as C, Variability as V};
 
 /// One 720° cycle in 0.5° steps.
@@ -85,4 +85,68 @@ fn reset_then_rerun_gives_the_first_run() {
     let mut fresh = initialized(&import, "fresh");
     let first = drive_fmu(&mut fresh, 0.0, n);
     assert_bitwise_equal(&second, &first, "after reset vs fresh instance");
+}
+
+/// Index of an output among [`outputs`].
+fn index_of(id: piston_lubrication::model::variables::OutputId) -> usize {
+    outputs().iter().position(|(_, o)| *o == id).unwrap()
+}
+
+#[test]
+fn gas_force_set_in_step_mode_feeds_through_at_once_and_state_carries_it() {
+    use piston_lubrication::model::variables::OutputId;
+    use piston_lubrication::model::Inputs;
+    let import = import();
+    let mut inst = initialized(&import, "feedthrough");
+    let n = 740; // to 370°, near the peak gas force
+    let _ = drive_fmu(&mut inst, 0.0, n);
+    let t = (0..n).fold(0.0, |t, _| t + step_size()); // as the drive loops sum it
+    let held = read_outputs(&mut inst);
+    let mut lib = library_model();
+    let _ = drive_library(&mut lib, n);
+    let new_gas = 55.0e3;
+    inst.set_real(&[VR_GAS_FORCE], &[new_gas]).unwrap();
+    let fed = read_outputs(&mut inst);
+    lib.set_inputs(Inputs {
+        crank_speed_rad_s: lib.inputs().crank_speed_rad_s,
+        gas_force_n: new_gas,
+    })
+    .unwrap();
+    let o = lib.outputs();
+    for (j, (_, id)) in outputs().iter().enumerate() {
+        // the FMU and the library agree at the same input, bit for bit
+        assert_eq!(fed[j].to_bits(), o.get(*id).to_bits(), "{id:?}");
+        let moved = fed[j].to_bits() != held[j].to_bits();
+        if id.feeds_through().is_empty() {
+            assert!(!moved, "{id:?} has no feedthrough but moved");
+        } else {
+            assert!(moved, "{id:?} is declared to feed through but did not move");
+        }
+    }
+    // the torque moved by about (new - held gas) times the crank's lever arm
+    let dtorque = fed[index_of(OutputId::CrankTorque)] - held[index_of(OutputId::CrankTorque)];
+    assert!(dtorque.abs() > 10.0, "{dtorque}");
+    // a saved state carries the input and the outputs consistent with it
+    let state = inst.get_fmu_state().unwrap();
+    let bytes = inst.serialize_fmu_state(&state).unwrap();
+    inst.set_real(&[VR_GAS_FORCE], &[0.0]).unwrap();
+    assert_ne!(read_outputs(&mut inst), fed);
+    inst.set_fmu_state(&state).ok().unwrap();
+    assert_eq!(read_outputs(&mut inst), fed);
+    let mut fresh = initialized(&import, "fresh");
+    let restored = fresh.deserialize_fmu_state(&bytes).unwrap();
+    fresh.set_fmu_state(&restored).ok().unwrap();
+    assert_eq!(read_outputs(&mut fresh), fed);
+    // and stepping on from it equals stepping on from the library
+    inst.do_step(t, step_size(), true).unwrap();
+    lib.advance_to(t + step_size()).unwrap();
+    let after = read_outputs(&mut inst);
+    let o = lib.outputs();
+    for (j, (_, id)) in outputs().iter().enumerate() {
+        assert_eq!(
+            after[j].to_bits(),
+            o.get(*id).to_bits(),
+            "{id:?} after the step"
+        );
+    }
 }

@@ -203,11 +203,22 @@ impl PistonModel {
         self.inputs
     }
 
-    /// Sets both inputs (held constant until changed). Non-finite values are refused.
+    /// Sets both inputs (held constant over the next step, until changed). Non-finite
+    /// values are refused.
+    ///
+    /// The outputs that depend directly on the gas force (crank torque, rod force, main
+    /// bearing force, piston acceleration: [`OutputId::feeds_through`]) are recomputed at
+    /// once for the new gas force at the current time, by one augmented-system solve with
+    /// the current state (the film depends on the state alone, so no film solve). The
+    /// crank speed enters at the next step (see docs/fmi.md, "Direct feedthrough").
     pub fn set_inputs(&mut self, inputs: Inputs) -> Result<(), ModelError> {
         check_input(InputId::CrankSpeed, inputs.crank_speed_rad_s)?;
         check_input(InputId::GasForce, inputs.gas_force_n)?;
+        let gas_changed = inputs.gas_force_n.to_bits() != self.inputs.gas_force_n.to_bits();
         self.inputs = inputs;
+        if gas_changed {
+            self.update_outputs();
+        }
         Ok(())
     }
 
@@ -378,8 +389,9 @@ impl PistonModel {
         })
     }
 
+    /// Outputs of the current state with the current gas force applied at this instant.
     fn update_outputs(&mut self) {
-        let m = self.multibody.outputs();
+        let m = self.multibody.outputs_with_gas(self.inputs.gas_force_n);
         let load = m.skirt_load;
         self.outputs = Outputs {
             side_force_n: m.side_force_n,

@@ -79,6 +79,28 @@ pub enum OutputId {
     MainBearingForceY,
 }
 
+impl OutputId {
+    /// The inputs this output depends on directly at the same instant (FMI direct
+    /// feedthrough, ModelStructure/Outputs `dependencies`).
+    ///
+    /// The mechanism's algebraic outputs (reactions, crank torque, piston acceleration)
+    /// come from the augmented system with the gas force applied now, so they follow
+    /// `gasForce` at once. Everything else is a function of the state (positions,
+    /// velocities, the film at that state): no feedthrough. `crankSpeed` enters the
+    /// state at the start of the next step (it moves only the dependent velocities
+    /// there), so nothing feeds through from it; see docs/fmi.md.
+    pub fn feeds_through(self) -> &'static [InputId] {
+        match self {
+            OutputId::CrankTorque
+            | OutputId::RodForce
+            | OutputId::MainBearingForceX
+            | OutputId::MainBearingForceY
+            | OutputId::PistonAcceleration => &[InputId::GasForce],
+            _ => &[],
+        }
+    }
+}
+
 /// One row of the variable table.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Variable {

@@ -167,6 +167,12 @@ impl Multibody {
         outputs::compute_outputs(&self.config, &self.state)
     }
 
+    /// Outputs at the current time with the gas force `gas_force_n` [N] applied now (an
+    /// input set at this instant): reactions, crank torque and accelerations follow it.
+    pub fn outputs_with_gas(&self, gas_force_n: f64) -> MultibodyOutputs {
+        outputs::compute_outputs_with_gas(&self.config, &self.state, gas_force_n)
+    }
+
     /// Evaluates the skirt load at the current state (one counted call) so that the
     /// outputs at the start time are complete; `advance_to` does it when needed.
     pub fn evaluate_load(

@@ -72,6 +72,18 @@ pub struct MultibodyOutputs {
 
 /// Computes the outputs of a state (no skirt call: the stored load is used).
 pub fn compute_outputs(cfg: &MechanismConfig, st: &MultibodyState) -> MultibodyOutputs {
+    compute_outputs_with_gas(cfg, st, st.gas_force_n)
+}
+
+/// Computes the outputs of a state with the gas force `gas_force_n` [N] applied at the
+/// state's instant instead of the one stored with it (no skirt call: the skirt load
+/// depends on the state only). The reactions, the crank torque and the accelerations
+/// come from one augmented-system solve with that force; everything else is the state's.
+pub fn compute_outputs_with_gas(
+    cfg: &MechanismConfig,
+    st: &MultibodyState,
+    gas_force_n: f64,
+) -> MultibodyOutputs {
     let q = st.q();
     let v = st.v();
     let driver = Driver {
@@ -80,7 +92,7 @@ pub fn compute_outputs(cfg: &MechanismConfig, st: &MultibodyState) -> MultibodyO
         omega_dot_rad_s2: st.crank_accel_rad_s2,
     };
     let lv = load_vector(&st.load);
-    let dynamics: Option<Dynamics> = solve_dynamics(cfg, &q, &v, &driver, st.gas_force_n, &lv);
+    let dynamics: Option<Dynamics> = solve_dynamics(cfg, &q, &v, &driver, gas_force_n, &lv);
     let kin = skirt_kinematics(cfg, &q, &v);
     let mut o = MultibodyOutputs {
         time_s: st.time_s,
