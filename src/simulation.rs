@@ -7,6 +7,10 @@
 //! crank angle of the step's start, exactly as an FMU importer would feed it, and each
 //! step ends at `t + h` computed from the model's time as `fmi2DoStep(t, h)` does. So a
 //! run here and the same run through the FMU are bit-identical.
+//!
+//! A sample at time t holds the inputs set at t (those held over the step that starts
+//! there) and the outputs read after setting them, as an importer sees them: outputs
+//! with direct feedthrough (crank torque, reactions) follow the gas force at t.
 
 use crate::gas::GasForce;
 use crate::model::{Inputs, ModelError, PistonModel};
@@ -53,6 +57,8 @@ pub struct CycleSummary {
     pub peak_lateral_kinetic_energy_j: f64,
     /// Largest |sideForce| [N].
     pub peak_side_force_n: f64,
+    /// Crank angle of the largest |sideForce| within the cycle, 0..720 [deg].
+    pub peak_side_force_crank_angle_deg: f64,
     /// Smallest film thickness over the cycle [m].
     pub min_film_thickness_m: f64,
     /// Largest film pressure over the cycle [Pa].
@@ -109,26 +115,27 @@ pub fn run_to_periodic(
     let mut current = Vec::with_capacity(n + 1);
     let mut peak: Option<(usize, f64, PistonModel)> = None;
     let mut previous_peak: Option<(usize, f64, PistonModel)> = None;
+    // Each communication point: set the inputs for the step that starts there (the
+    // outputs then follow them at once: direct feedthrough of gasForce), record the
+    // sample, advance. The last point of a cycle is the first of the next.
+    let set_and_sample = |model: &mut PistonModel| -> Result<Sample, ModelError> {
+        let inputs = Inputs {
+            crank_speed_rad_s: options.crank_speed_rad_s,
+            gas_force_n: gas.force_n(model.outputs().crank_angle_rad),
+        };
+        model.set_inputs(inputs)?;
+        Ok(Sample {
+            time_s: model.time(),
+            inputs,
+            outputs: model.outputs(),
+        })
+    };
     while cycles < options.max_cycles.max(1) {
         current.clear();
-        current.push(Sample {
-            time_s: model.time(),
-            inputs: model.inputs(),
-            outputs: model.outputs(),
-        });
+        current.push(set_and_sample(&mut model)?);
         for k in 0..n {
-            let theta = model.outputs().crank_angle_rad;
-            let inputs = Inputs {
-                crank_speed_rad_s: options.crank_speed_rad_s,
-                gas_force_n: gas.force_n(theta),
-            };
-            model.set_inputs(inputs)?;
             model.advance_to(model.time() + dt)?;
-            current.push(Sample {
-                time_s: model.time(),
-                inputs,
-                outputs: model.outputs(),
-            });
+            current.push(set_and_sample(&mut model)?);
             let side = model.outputs().side_force_n.abs();
             if peak.as_ref().is_none_or(|(_, f, _)| side > *f) {
                 peak = Some((k + 1, side, model.clone()));
@@ -137,16 +144,7 @@ pub fn run_to_periodic(
         }
         cycles += 1;
         if previous.len() == current.len() {
-            change = previous
-                .iter()
-                .zip(&current)
-                .map(|(a, b)| {
-                    let dt_ = (a.outputs.eccentricity_top_m - b.outputs.eccentricity_top_m).abs();
-                    let db =
-                        (a.outputs.eccentricity_bottom_m - b.outputs.eccentricity_bottom_m).abs();
-                    dt_.max(db)
-                })
-                .fold(0.0, f64::max);
+            change = cycle_change_m(&previous, &current);
             periodic = change < options.periodic_fraction_of_clearance * clearance;
         }
         std::mem::swap(&mut previous, &mut current);
@@ -157,7 +155,14 @@ pub fn run_to_periodic(
     }
     let wall = started.elapsed().as_secs_f64();
     let last = previous;
-    let summary = summarize(&last, cycles, periodic, change, wall, options);
+    let summary = summarize_cycle(
+        &last,
+        cycles,
+        periodic,
+        change,
+        wall,
+        options.crank_speed_rad_s,
+    );
     Ok(RunResult {
         last_cycle: last,
         summary,
@@ -166,14 +171,36 @@ pub fn run_to_periodic(
     })
 }
 
-fn summarize(
+/// The periodicity measure: max |Δe_t|, |Δe_b| between two cycles sampled at the same
+/// points [m] (infinite when their lengths differ).
+pub fn cycle_change_m(previous: &[Sample], current: &[Sample]) -> f64 {
+    if previous.len() != current.len() {
+        return f64::INFINITY;
+    }
+    previous
+        .iter()
+        .zip(current)
+        .map(|(a, b)| {
+            let dt = (a.outputs.eccentricity_top_m - b.outputs.eccentricity_top_m).abs();
+            let db = (a.outputs.eccentricity_bottom_m - b.outputs.eccentricity_bottom_m).abs();
+            dt.max(db)
+        })
+        .fold(0.0, f64::max)
+}
+
+/// Design figures of one recorded cycle (first sample at the cycle start), for any
+/// driver: this module's runs, or an FMU importer's (examples/fmu_cycle.rs).
+/// `cycles` run in all, whether the run was `periodic`, its last `change` [m], the
+/// `wall_s` of the whole run and the constant `crank_speed_rad_s`.
+pub fn summarize_cycle(
     cycle: &[Sample],
     cycles: usize,
     periodic: bool,
     change: f64,
-    wall: f64,
-    options: &RunOptions,
+    wall_s: f64,
+    crank_speed_rad_s: f64,
 ) -> CycleSummary {
+    let wall = wall_s;
     let first = cycle.first().map(|s| s.outputs);
     let last = cycle.last().map(|s| s.outputs);
     let duration = match (cycle.first(), cycle.last()) {
@@ -187,7 +214,18 @@ fn summarize(
     let fold = |f: &dyn Fn(&Sample) -> f64, init: f64, op: fn(f64, f64) -> f64| {
         cycle.iter().skip(1).map(f).fold(init, op)
     };
-    let cycle_time = 4.0 * PI / options.crank_speed_rad_s;
+    let cycle_time = 4.0 * PI / crank_speed_rad_s;
+    let start_deg = crate::report::cycle_start_deg(cycle);
+    let peak_side_angle_deg = cycle
+        .iter()
+        .skip(1)
+        .max_by(|a, b| {
+            a.outputs
+                .side_force_n
+                .abs()
+                .total_cmp(&b.outputs.side_force_n.abs())
+        })
+        .map_or(0.0, |s| s.outputs.crank_angle_rad.to_degrees() - start_deg);
     let per_cycle = wall / cycles.max(1) as f64;
     CycleSummary {
         friction_power_loss_w: if duration > 0.0 {
@@ -197,6 +235,7 @@ fn summarize(
         },
         peak_lateral_kinetic_energy_j: fold(&|s| s.outputs.lateral_kinetic_energy_j, 0.0, f64::max),
         peak_side_force_n: fold(&|s| s.outputs.side_force_n.abs(), 0.0, f64::max),
+        peak_side_force_crank_angle_deg: peak_side_angle_deg,
         min_film_thickness_m: fold(&|s| s.outputs.min_film_thickness_m, f64::INFINITY, f64::min),
         peak_film_pressure_pa: fold(&|s| s.outputs.max_film_pressure_pa, 0.0, f64::max),
         peak_contact_force_n: fold(&|s| s.outputs.contact_force_n.abs(), 0.0, f64::max),

@@ -37,7 +37,10 @@ fn side_force_and_crank_torque_follow_the_rigid_mechanism_inverse_dynamics() {
     let cfg = MechanismConfig::from_parameters(&p);
     let omega = RunOptions::default().crank_speed_rad_s;
     let (mut side, mut thrust, mut torque, mut torque_ref) = (vec![], vec![], vec![], vec![]);
+    let mut torque_ref_friction = vec![];
     for s in cycle.iter().skip(1) {
+        // Each sample holds the gas force set at its instant and the outputs read after
+        // setting it: crankTorque feeds through from gasForce.
         let id = inverse::solve(
             &cfg,
             s.outputs.crank_angle_rad,
@@ -50,6 +53,16 @@ fn side_force_and_crank_torque_follow_the_rigid_mechanism_inverse_dynamics() {
         thrust.push(-id.side_thrust_n);
         torque.push(s.outputs.crank_torque_nm);
         torque_ref.push(id.crank_torque_nm);
+        // The same rigid mechanism with the skirt friction added to the axial load (it
+        // acts on the piston along +y, the gas force along -y, both on the axis).
+        let idf = inverse::solve(
+            &cfg,
+            s.outputs.crank_angle_rad,
+            omega,
+            0.0,
+            s.inputs.gas_force_n - s.outputs.friction_force_n,
+        );
+        torque_ref_friction.push(idf.crank_torque_nm);
     }
     let c = correlation(&side, &thrust);
     let peak = torque_ref.iter().fold(0.0f64, |m, t| m.max(t.abs()));
@@ -57,11 +70,21 @@ fn side_force_and_crank_torque_follow_the_rigid_mechanism_inverse_dynamics() {
         .iter()
         .zip(&torque_ref)
         .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
-    println!("sideForce vs rigid side thrust: correlation {c:.4}; crankTorque worst {worst:.2} N·m of peak {peak:.0} N·m ({:.3} %)", 100.0 * worst / peak);
+    let worst_f = torque
+        .iter()
+        .zip(&torque_ref_friction)
+        .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+    println!("sideForce vs rigid side thrust: correlation {c:.4}; crankTorque worst {worst:.2} N·m of peak {peak:.0} N·m ({:.3} %); with the skirt friction {worst_f:.3} N·m ({:.4} %)", 100.0 * worst / peak, 100.0 * worst_f / peak);
     assert!(c >= 0.95, "correlation {c}");
     assert!(
         worst <= 0.02 * peak,
         "torque deviation {worst} of peak {peak}"
+    );
+    // With the friction in the rigid balance what is left is the secondary motion
+    // (measured 0.096 % of peak).
+    assert!(
+        worst_f <= 1.2e-3 * peak,
+        "torque deviation with friction {worst_f} of peak {peak}"
     );
     // Expansion stroke: the gas force drives the crank and presses the skirt to the major thrust side.
     let i = side
@@ -212,4 +235,60 @@ fn same_input_gives_the_same_output_bit_for_bit_also_across_a_restore() {
     let mut rc = ra[..700].to_vec();
     drive(&mut c, &gas, 740, &mut rc);
     assert_eq!(ra, rc, "deserialized run differs");
+}
+
+#[test]
+fn a_new_gas_force_moves_the_mechanism_outputs_at_once_as_the_rigid_mechanism_does() {
+    let p = Parameters::reference_engine();
+    let gas = GasForce::reference(&p);
+    let cfg = MechanismConfig::from_parameters(&p);
+    let mut model = PistonModel::new(p.clone(), 0.0).unwrap();
+    let mut bits = Vec::new();
+    drive(&mut model, &gas, 760, &mut bits); // to 380°, the expansion stroke
+    let before = model.outputs();
+    let omega = model.inputs().crank_speed_rad_s;
+    let theta = before.crank_angle_rad;
+    let (g0, g1) = (model.inputs().gas_force_n, 30.0e3);
+    model
+        .set_inputs(Inputs {
+            crank_speed_rad_s: omega,
+            gas_force_n: g1,
+        })
+        .unwrap();
+    let after = model.outputs();
+    let rigid = |g: f64| inverse::solve(&cfg, theta, omega, 0.0, g - before.friction_force_n);
+    let (r0, r1) = (rigid(g0), rigid(g1));
+    let d_model = after.crank_torque_nm - before.crank_torque_nm;
+    let d_rigid = r1.crank_torque_nm - r0.crank_torque_nm;
+    let d_rod = after.rod_force_n - before.rod_force_n;
+    let d_rod_rigid = r1.rod_force_n - r0.rod_force_n;
+    println!(
+        "Δgas {:.0} N: ΔcrankTorque {d_model:.3} N·m (rigid {d_rigid:.3}); ΔrodForce {d_rod:.1} N (rigid {d_rod_rigid:.1})",
+        g1 - g0
+    );
+    // At the instant of the change the film force cannot follow (it depends on the
+    // state), so the lateral share of the extra rod force accelerates the free piston
+    // instead of being taken by a rigid liner: the torque and rod-force changes are a
+    // little smaller than the rigid mechanism's (measured 1.1 % and 1.5 %).
+    for (what, d, r) in [
+        ("crankTorque", d_model, d_rigid),
+        ("rodForce", d_rod, d_rod_rigid),
+    ] {
+        assert!(r.abs() > 1000.0, "{what}: {r}");
+        assert!((d - r).abs() <= 0.03 * r.abs(), "{what}: {d} vs rigid {r}");
+    }
+    // the state's outputs did not move
+    assert_eq!(after.side_force_n.to_bits(), before.side_force_n.to_bits());
+    assert_eq!(after.tilt_rad.to_bits(), before.tilt_rad.to_bits());
+    assert_eq!(
+        after.piston_velocity_m_s.to_bits(),
+        before.piston_velocity_m_s.to_bits()
+    );
+    // a snapshot carries the input: restored elsewhere it shows the same outputs
+    let bytes = PistonModel::serialize(&model.snapshot());
+    let mut other = PistonModel::new(p, 0.0).unwrap();
+    let snap = other.deserialize(&bytes).unwrap();
+    other.restore(&snap);
+    assert_eq!(other.outputs(), after);
+    assert_eq!(other.inputs().gas_force_n, g1);
 }

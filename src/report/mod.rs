@@ -17,9 +17,10 @@ use std::path::Path;
 pub struct Sample {
     /// Simulation time [s].
     pub time_s: f64,
-    /// Inputs applied over the step that ends here.
+    /// Inputs set at `time_s`: held over the step that starts here.
     pub inputs: Inputs,
-    /// Outputs at `time_s`.
+    /// Outputs at `time_s`, read after setting `inputs` (those with direct
+    /// feedthrough follow them).
     pub outputs: Outputs,
 }
 
