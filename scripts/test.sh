@@ -11,8 +11,8 @@ echo "== cargo fmt --check"
 cargo fmt --all --check
 echo "== cargo clippy"
 cargo clippy --release --workspace --all-targets -- -D warnings
-echo "== build the FMU"
-cargo run --release -q -p fmu-build
+echo "== build the FMU and its FMI Cross-Check tree"
+cargo run --release -q -p fmu-build -- --cross-check
 echo "== cargo test"
 cargo test --release --workspace
 echo "== valgrind memcheck through the C ABI (quick set)"

@@ -20,6 +20,8 @@ enum Command {
     Sweep(cli::sweep::SweepArgs),
     /// Write the gas-force trace (synthetic or from a CSV) as a table.
     Gas(cli::gas::GasTraceArgs),
+    /// Write the FMI Cross-Check artifacts of the packaged FMU (reference from the library).
+    CrossCheck(cli::cross_check::CrossCheckArgs),
 }
 
 fn main() {
@@ -29,6 +31,7 @@ fn main() {
         Command::Simulate(args) => cli::simulate::run(args),
         Command::Sweep(args) => cli::sweep::run(args),
         Command::Gas(args) => cli::gas::run(args),
+        Command::CrossCheck(args) => cli::cross_check::run(args),
     };
     if let Err(message) = result {
         eprintln!("error: {message}");

@@ -7,6 +7,11 @@
 //! 3. writes `target/fmu/PistonLubrication.fmu`: modelDescription.xml, the binary under
 //!    binaries/<platform>/, documentation/index.html (generated from the XML) and model.png.
 //!
+//! With `--cross-check` it then builds the `piston` command and runs `piston cross-check`,
+//! which writes the FMI Cross-Check tree `target/cross-check/fmus/2.0/cs/<platform>/
+//! PistonLubrication/<version>/PistonLubrication/` (the FMU, `_ref.opt`, `_in.csv`,
+//! `_ref.csv` computed by the library, `ReadMe.txt`; see docs/fmi.md).
+//!
 //! It knows nothing of the main crate's internals: only the built binary and the XML.
 
 mod doc;
@@ -45,12 +50,15 @@ fn run() -> Result<PathBuf, String> {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let write_xml = args.iter().any(|a| a == "--write-model-description");
     let no_build = args.iter().any(|a| a == "--no-build");
-    if let Some(bad) = args
-        .iter()
-        .find(|a| !matches!(a.as_str(), "--write-model-description" | "--no-build"))
-    {
+    let cross_check = args.iter().any(|a| a == "--cross-check");
+    if let Some(bad) = args.iter().find(|a| {
+        !matches!(
+            a.as_str(),
+            "--write-model-description" | "--no-build" | "--cross-check"
+        )
+    }) {
         return Err(format!(
-            "unknown argument '{bad}' (accepted: --write-model-description, --no-build)"
+            "unknown argument '{bad}' (accepted: --write-model-description, --no-build, --cross-check)"
         ));
     }
     let root = Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -118,7 +126,48 @@ fn run() -> Result<PathBuf, String> {
         ("model.png".into(), icon::model_png()?),
     ];
     write_zip(&fmu, &entries)?;
+    if cross_check {
+        write_cross_check(&root, &target, &fmu, no_build)?;
+    }
     Ok(fmu)
+}
+
+/// Builds `piston` and runs `piston cross-check` on the packaged FMU.
+fn write_cross_check(root: &Path, target: &Path, fmu: &Path, no_build: bool) -> Result<(), String> {
+    if !no_build {
+        let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+        let status = Command::new(cargo)
+            .current_dir(root)
+            .args([
+                "build",
+                "--release",
+                "--bin",
+                "piston",
+                "-p",
+                "piston-lubrication",
+            ])
+            .status()
+            .map_err(|e| format!("cannot run cargo: {e}"))?;
+        if !status.success() {
+            return Err(format!("cargo build of piston failed ({status})"));
+        }
+    }
+    let exe = target
+        .join("release")
+        .join(format!("piston{}", std::env::consts::EXE_SUFFIX));
+    let status = Command::new(&exe)
+        .current_dir(root)
+        .arg("cross-check")
+        .arg("--fmu")
+        .arg(fmu)
+        .arg("--out")
+        .arg(target.join("cross-check"))
+        .status()
+        .map_err(|e| format!("cannot run {}: {e}", exe.display()))?;
+    if !status.success() {
+        return Err(format!("piston cross-check failed ({status})"));
+    }
+    Ok(())
 }
 
 /// Calls `piston_model_description_xml` in the built library.
