@@ -2,7 +2,7 @@
 <fmiModelDescription
   fmiVersion="2.0"
   modelName="PistonLubrication"
-  guid="{c19627c3-3b33-d20b-1b51-892d4d9ebb0c}"
+  guid="{228e9722-9ce6-9137-9f01-928089a30e74}"
   description="Piston skirt tribodynamics: average Reynolds equation (Patir-Cheng flow factors, Greenwood-Tripp contact) on the skirt coupled to a crank-rod-piston multibody model"
   version="0.1.0"
   generationTool="piston-lubrication 0.1.0 (fmu::model_description_xml)"
@@ -291,6 +291,10 @@
     <!-- index 52 -->
     <ScalarVariable name="tolerance" valueReference="130" description="Relative tolerance of the time integrator" causality="parameter" variability="fixed" initial="exact">
       <Real unit="1" min="1e-10" max="0.1" start="1e-5"/>
+    </ScalarVariable>
+    <!-- index 53 -->
+    <ScalarVariable name="crankOffset" valueReference="131" description="Crankshaft axis offset from the bore axis toward the major thrust side (crank angle 0 = crank pin straight above the crankshaft axis)" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="m" displayUnit="mm" min="-0.1" max="0.1" start="0"/>
     </ScalarVariable>
   </ModelVariables>
   <ModelStructure>

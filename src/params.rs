@@ -168,6 +168,7 @@ parameters! {
     mesh_circumferential: "meshCircumferential", Integer, Fixed, "1", None, 12.0, [2.0, 400.0], "Finite elements across each skirt arc";
     mesh_axial: "meshAxial", Integer, Fixed, "1", None, 20.0, [2.0, 400.0], "Finite elements along the skirt";
     tolerance: "tolerance", Real, Fixed, "1", None, 1e-5, [1e-10, 1e-1], "Relative tolerance of the time integrator";
+    crank_offset: "crankOffset", Real, Fixed, "m", Some("mm"), 0.0, [-0.1, 0.1], "Crankshaft axis offset from the bore axis toward the major thrust side (crank angle 0 = crank pin straight above the crankshaft axis)";
 }
 
 impl ParamSpec {
@@ -272,6 +273,13 @@ impl Parameters {
             return Err(ParamError::Inconsistent(format!(
                 "rodComDistance ({} m) must not exceed rodLength ({} m)",
                 self.rod_com_distance, self.rod_length
+            )));
+        }
+        let lateral = (self.crank_offset - self.pin_offset).abs() + self.crank_radius;
+        if lateral > 0.95 * self.rod_length {
+            return Err(ParamError::Inconsistent(format!(
+                "crankRadius + |crankOffset - pinOffset| ({lateral} m) must stay below 95 % of rodLength ({} m)",
+                self.rod_length
             )));
         }
         if self.clearance >= 0.1 * self.piston_radius {

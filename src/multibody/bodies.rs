@@ -95,6 +95,9 @@ pub struct MechanismConfig {
     pub com_offset_m: f64,
     /// Pin offset C_p from the piston axis [m].
     pub pin_offset_m: f64,
+    /// Crankshaft axis offset δ from the bore axis toward the major thrust side [m]:
+    /// the main bearing sits at (δ, 0).
+    pub crank_offset_m: f64,
     /// Skirt length L_skt [m].
     pub skirt_length_m: f64,
     /// Gravitational acceleration, along −y [m/s²].
@@ -135,6 +138,7 @@ impl MechanismConfig {
             com_height_m: p.com_height,
             com_offset_m: p.com_offset,
             pin_offset_m: p.pin_offset,
+            crank_offset_m: p.crank_offset,
             skirt_length_m: p.skirt_length,
             gravity_m_s2: p.gravity,
             crank_mass_kg: 0.0,
@@ -231,6 +235,11 @@ impl MechanismConfig {
             self.piston_mass_kg,
             self.piston_inertia_kg_m2,
         ]
+    }
+
+    /// Main bearing (crankshaft axis, the crank's centre of mass) in the ground frame [m].
+    pub fn main_bearing(&self) -> Vec2 {
+        [self.crank_offset_m, 0.0]
     }
 
     /// Crank pin in crank body coordinates [m].

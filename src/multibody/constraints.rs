@@ -1,7 +1,8 @@
 //! The seven constraint equations Φ(q, t) = 0, their Jacobian Φ_q, Φ_t and the
 //! acceleration right-hand side γ (with Φ_q q̈ = γ when Φ̈ = 0).
 //!
-//! Rows: 0–1 crank revolute to ground (crank centre of mass at the origin); 2–3 crank
+//! Rows: 0–1 crank revolute to ground (crank centre of mass on the main bearing at
+//! (crankOffset, 0)); 2–3 crank
 //! pin = rod big end; 4–5 rod small end = piston pin; 6 driver φ1 − θ(t). Point rows are
 //! written as (point on the first body) − (point on the second body), so the multiplier
 //! of rows 2–3 is the force of the crank on the rod, that of rows 4–5 the force of the
@@ -79,6 +80,9 @@ pub fn evaluate(
     b.point(4, ROD, cfg.small_end_body(), 1.0);
     b.point(4, PISTON, cfg.pin_body(), -1.0);
     let mut e = b.e;
+    let bearing = cfg.main_bearing();
+    e.phi[0] -= bearing[0];
+    e.phi[1] -= bearing[1];
     e.phi[6] = q[CRANK + 2] - driver.theta_rad;
     e.jacobian[(6, CRANK + 2)] = 1.0;
     e.gamma[6] = driver.omega_dot_rad_s2;

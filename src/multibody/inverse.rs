@@ -57,8 +57,9 @@ pub fn kinematics(
 ) -> SliderCrankKinematics {
     let (r, l) = (cfg.crank_radius_m, cfg.rod_length_m);
     let (st, ct) = theta.sin_cos();
-    // Big end B = (−r sin θ, r cos θ); small end at x = C_p: −L sin φ2 = C_p + r sin θ.
-    let s2 = -(cfg.pin_offset_m + r * st) / l;
+    // Big end B = (δ − r sin θ, r cos θ) with the main bearing at (δ, 0) (crank offset);
+    // small end at x = C_p: −L sin φ2 = C_p − δ + r sin θ.
+    let s2 = -(cfg.pin_offset_m - cfg.crank_offset_m + r * st) / l;
     let c2 = (1.0 - s2 * s2).sqrt();
     let phi2 = s2.asin();
     let w2 = -r * ct * omega / (l * c2);

@@ -315,7 +315,9 @@ pub fn initial_configuration(
     crank_speed_rad_s: f64,
 ) -> Option<([f64; NQ], [f64; NQ])> {
     let (r, l, d) = (cfg.crank_radius_m, cfg.rod_length_m, cfg.rod_com_distance_m);
-    let crank_pin = rotate(theta_rad, [0.0, r]);
+    let bearing = cfg.main_bearing();
+    let arm = rotate(theta_rad, [0.0, r]);
+    let crank_pin = [bearing[0] + arm[0], bearing[1] + arm[1]];
     let pin_x = cfg.pin_offset_m;
     let sin_rod = (crank_pin[0] - pin_x) / l;
     if sin_rod.abs() >= 1.0 {
@@ -327,8 +329,8 @@ pub fn initial_configuration(
     let pin = [crank_pin[0] + l * axis[0], crank_pin[1] + l * axis[1]];
     let pin_rel = cfg.pin_body();
     let q = [
-        0.0,
-        0.0,
+        bearing[0],
+        bearing[1],
         theta_rad,
         rod_com[0],
         rod_com[1],

@@ -50,8 +50,59 @@ fn run(
 
 #[test]
 fn piston_motion_matches_closed_form_slider_crank() {
-    // Stiff film stand-in: k = 1e11 N/m per spring keeps the pin within ~1e-8 m of the axis.
+    piston_motion_matches_closed_form(reference());
+}
+
+#[test]
+fn piston_motion_matches_closed_form_slider_crank_with_a_crank_offset() {
     let mut cfg = reference();
+    cfg.crank_offset_m = 12e-3;
+    piston_motion_matches_closed_form(cfg);
+}
+
+#[test]
+fn crank_offset_moves_tdc_and_lengthens_the_stroke_as_the_offset_slider_crank_does() {
+    // Offset slider-crank: the piston is highest (lowest) where crank and rod are in line,
+    // θ_TDC = asin(δ / (L + r)), θ_BDC = π + asin(δ / (L − r)), and the stroke is
+    // √((L + r)² − δ²) − √((L − r)² − δ²), longer than 2r.
+    let mut cfg = reference();
+    let delta = 12e-3;
+    cfg.crank_offset_m = delta;
+    let (r, l) = (cfg.crank_radius_m, cfg.rod_length_m);
+    let n = 200_000;
+    let (mut top, mut bottom) = ((f64::NEG_INFINITY, 0.0), (f64::INFINITY, 0.0));
+    for i in 0..n {
+        let th = 2.0 * std::f64::consts::PI * i as f64 / n as f64 - 0.5;
+        let y = inverse::kinematics(&cfg, th, 1.0, 0.0).pin_position_m;
+        if y > top.0 {
+            top = (y, th);
+        }
+        if y < bottom.0 {
+            bottom = (y, th);
+        }
+    }
+    let stroke =
+        ((l + r).powi(2) - delta * delta).sqrt() - ((l - r).powi(2) - delta * delta).sqrt();
+    let (tdc, bdc) = (
+        (delta / (l + r)).asin(),
+        std::f64::consts::PI + (delta / (l - r)).asin(),
+    );
+    println!(
+        "offset {delta} m: TDC at {:.4} deg (expected {:.4}), BDC at {:.4} deg (expected {:.4}), stroke {:.6} m (expected {stroke:.6}, 2r = {})",
+        top.1.to_degrees(), tdc.to_degrees(), bottom.1.to_degrees(), bdc.to_degrees(), top.0 - bottom.0, 2.0 * r
+    );
+    let step = 2.0 * std::f64::consts::PI / n as f64;
+    assert!((top.1 - tdc).abs() < 2.0 * step && (bottom.1 - bdc).abs() < 2.0 * step);
+    assert!(
+        ((top.0 - bottom.0) - stroke).abs() < 1e-9,
+        "{}",
+        top.0 - bottom.0
+    );
+    assert!(stroke > 2.0 * r + 1e-5);
+}
+
+fn piston_motion_matches_closed_form(mut cfg: MechanismConfig) {
+    // Stiff film stand-in: k = 1e11 N/m per spring keeps the pin within ~1e-8 m of the axis.
     cfg.tolerance = 1e-8;
     let mut skirt = stiff_springs(&cfg, 1e11);
     let mut mb = Multibody::new(cfg.clone(), 0.0, RPM_1680).unwrap();
@@ -82,7 +133,10 @@ fn piston_motion_matches_closed_form_slider_crank() {
 
 /// Compares the multibody reactions with the rigid Newton–Euler solution over a cycle.
 fn compare_with_inverse(gas: fn(f64) -> f64) -> [f64; 5] {
-    let cfg = reference();
+    compare_config_with_inverse(reference(), gas)
+}
+
+fn compare_config_with_inverse(cfg: MechanismConfig, gas: fn(f64) -> f64) -> [f64; 5] {
     let mut skirt = stiff_springs(&cfg, 1e10);
     let mut mb = Multibody::new(cfg.clone(), 0.0, RPM_1680).unwrap();
     run(&mut mb, &mut skirt, 720, DT_DEG, gas, |_, _| {});
@@ -759,10 +813,20 @@ fn tiny_communication_steps_neither_slow_nor_spoil_the_integration() {
 }
 
 #[test]
+fn reactions_match_newton_euler_with_a_crank_offset() {
+    // Same limits as without the offset: 5e-3 of each peak (measured: see the output).
+    let mut cfg = reference();
+    cfg.crank_offset_m = 12e-3;
+    let rel = compare_config_with_inverse(cfg, gas_pulse);
+    assert!(rel.iter().all(|&e| e < 5e-3), "{rel:?}");
+}
+
+#[test]
 fn reactions_and_holding_moment_match_newton_euler_with_pin_and_com_offsets() {
     let mut cfg = reference();
     cfg.pin_offset_m = 1.0e-3;
     cfg.com_offset_m = 0.5e-3;
+    cfg.crank_offset_m = -8e-3;
     let mut skirt = stiff_springs(&cfg, 1e10);
     let mut m = Multibody::new(cfg.clone(), 0.0, RPM_1680).unwrap();
     run(&mut m, &mut skirt, 720, DT_DEG, gas_pulse, |_, _| {});
