@@ -10,6 +10,7 @@ pub mod cli;
 pub mod fmi2;
 pub mod fmu;
 pub mod gas;
+pub mod geometry;
 pub mod lubrication;
 pub mod model;
 pub mod multibody;

@@ -1,0 +1,202 @@
+//! A C¹ piecewise cubic Hermite interpolant for measured profiles: slopes from the
+//! parabola through each point and its neighbours (Bessel's slopes, exact for quadratic
+//! data), then the monotonicity limiter of Fritsch & Carlson (SIAM J. Numer. Anal. 17,
+//! 238–246, 1980) on every interval where the data are monotone.
+//!
+//! Why this scheme for skirt profiles: it is C¹ (the film thickness and its axial slope,
+//! which drives the Reynolds wedge term, are continuous); it reproduces a barrel (a
+//! parabola) sampled at any spacing exactly, so a table of the default profile gives the
+//! default results; it is local (a bad point moves a few intervals only); and where the
+//! data rise or fall monotonically it never overshoots them (a natural cubic spline
+//! through a profile with a sharp step rings by a fraction of the step: µm-size bumps
+//! that the film would see as real lands). At a local extremum of the data it follows the
+//! parabola, as a smooth barrel does. (Plain PCHIP, harmonic-mean slopes, would flatten
+//! every extremum to a knot and err by 1 % in the slope of a sampled barrel.)
+
+/// A C¹ interpolant through (x_i, y_i), x strictly increasing, at least 2 points.
+#[derive(Debug, Clone, PartialEq)]
+pub struct HermiteCubic {
+    x: Vec<f64>,
+    y: Vec<f64>,
+    d: Vec<f64>,
+}
+
+impl HermiteCubic {
+    /// The interpolant; `None` unless x is strictly increasing, finite and of the same
+    /// length as y with at least 2 points, and y finite.
+    pub fn new(x: &[f64], y: &[f64]) -> Option<Self> {
+        let n = x.len();
+        if n < 2 || y.len() != n || x.iter().chain(y).any(|v| !v.is_finite()) {
+            return None;
+        }
+        if x.windows(2).any(|w| w[1] <= w[0]) {
+            return None;
+        }
+        let h: Vec<f64> = x.windows(2).map(|w| w[1] - w[0]).collect();
+        let delta: Vec<f64> = (0..n - 1).map(|i| (y[i + 1] - y[i]) / h[i]).collect();
+        let mut d = vec![0.0; n];
+        if n == 2 {
+            d[0] = delta[0];
+            d[1] = delta[0];
+        } else {
+            for i in 1..n - 1 {
+                d[i] = (h[i] * delta[i - 1] + h[i - 1] * delta[i]) / (h[i - 1] + h[i]);
+            }
+            d[0] = ((2.0 * h[0] + h[1]) * delta[0] - h[0] * delta[1]) / (h[0] + h[1]);
+            let (a, b) = (h[n - 2], h[n - 3]);
+            d[n - 1] = ((2.0 * a + b) * delta[n - 2] - a * delta[n - 3]) / (a + b);
+            // Fritsch–Carlson: flat data stay flat; on monotone stretches the slopes keep
+            // the data's sign and (α² + β² ≤ 9) the cubic stays monotone.
+            for i in 0..n - 1 {
+                if delta[i] == 0.0 {
+                    d[i] = 0.0;
+                    d[i + 1] = 0.0;
+                }
+            }
+            for i in 0..n - 1 {
+                if delta[i] == 0.0 {
+                    continue;
+                }
+                let monotone_left = i == 0 || delta[i - 1] * delta[i] > 0.0;
+                let monotone_right = i == n - 2 || delta[i + 1] * delta[i] > 0.0;
+                if monotone_left && d[i] * delta[i] < 0.0 {
+                    d[i] = 0.0;
+                }
+                if monotone_right && d[i + 1] * delta[i] < 0.0 {
+                    d[i + 1] = 0.0;
+                }
+                if monotone_left && monotone_right {
+                    let (al, be) = (d[i] / delta[i], d[i + 1] / delta[i]);
+                    let r = al * al + be * be;
+                    if r > 9.0 {
+                        let tau = 3.0 / r.sqrt();
+                        d[i] = tau * al * delta[i];
+                        d[i + 1] = tau * be * delta[i];
+                    }
+                }
+            }
+        }
+        Some(Self {
+            x: x.to_vec(),
+            y: y.to_vec(),
+            d,
+        })
+    }
+
+    /// First and last abscissa.
+    pub fn span(&self) -> (f64, f64) {
+        (self.x[0], self.x[self.x.len() - 1])
+    }
+
+    /// Value and derivative at `t` (held constant-slope beyond the ends: the end
+    /// interval's cubic is evaluated, which the callers avoid by checking the span).
+    pub fn eval(&self, t: f64) -> (f64, f64) {
+        let n = self.x.len();
+        let i = match self.x.partition_point(|&xi| xi <= t) {
+            0 => 0,
+            k if k >= n => n - 2,
+            k => k - 1,
+        };
+        let h = self.x[i + 1] - self.x[i];
+        let s = (t - self.x[i]) / h;
+        let (y0, y1, d0, d1) = (self.y[i], self.y[i + 1], self.d[i], self.d[i + 1]);
+        let s2 = s * s;
+        let s3 = s2 * s;
+        let h00 = 2.0 * s3 - 3.0 * s2 + 1.0;
+        let h10 = s3 - 2.0 * s2 + s;
+        let h01 = -2.0 * s3 + 3.0 * s2;
+        let h11 = s3 - s2;
+        let v = h00 * y0 + h10 * h * d0 + h01 * y1 + h11 * h * d1;
+        let dh00 = (6.0 * s2 - 6.0 * s) / h;
+        let dh10 = 3.0 * s2 - 4.0 * s + 1.0;
+        let dh01 = (-6.0 * s2 + 6.0 * s) / h;
+        let dh11 = 3.0 * s2 - 2.0 * s;
+        let dv = dh00 * y0 + dh10 * d0 + dh01 * y1 + dh11 * d1;
+        (v, dv)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn interpolates_the_points_and_is_c1_at_the_knots() {
+        let x = [0.0, 0.3, 0.5, 1.1, 2.0];
+        let y = [1.0, 0.2, 0.25, 3.0, -1.0];
+        let p = HermiteCubic::new(&x, &y).unwrap();
+        for (xi, yi) in x.iter().zip(&y) {
+            assert!((p.eval(*xi).0 - yi).abs() < 1e-14);
+        }
+        for &xi in &x[1..4] {
+            let (l, r) = (p.eval(xi - 1e-9), p.eval(xi + 1e-9));
+            assert!(
+                (l.0 - r.0).abs() < 1e-8 && (l.1 - r.1).abs() < 1e-6,
+                "{l:?} {r:?}"
+            );
+        }
+    }
+
+    #[test]
+    fn never_overshoots_monotone_data() {
+        // a step: 0 then 10 µm; a cubic spline rings here, this one stays within [0, 10 µm]
+        let x: Vec<f64> = (0..10).map(|i| i as f64).collect();
+        let y: Vec<f64> = x
+            .iter()
+            .map(|&v| if v < 5.0 { 0.0 } else { 10e-6 })
+            .collect();
+        let p = HermiteCubic::new(&x, &y).unwrap();
+        for k in 0..=900 {
+            let (v, dv) = p.eval(k as f64 / 100.0);
+            assert!((-1e-18..=10e-6 + 1e-18).contains(&v), "{v}");
+            assert!(dv >= -1e-18, "{dv}");
+        }
+    }
+
+    #[test]
+    fn reproduces_a_parabola_and_converges_at_third_order_on_a_cubic() {
+        let parabola = |x: f64| 0.5 * 0.02 * (x - 0.0371).powi(2);
+        let x: Vec<f64> = (0..=13)
+            .map(|i| 0.08 * (i as f64 / 13.0).powf(1.3))
+            .collect();
+        let y: Vec<f64> = x.iter().map(|&v| parabola(v)).collect();
+        let p = HermiteCubic::new(&x, &y).unwrap();
+        for k in 0..=800 {
+            let t = 0.08 * k as f64 / 800.0;
+            let (v, dv) = p.eval(t);
+            assert!(
+                (v - parabola(t)).abs() < 1e-17,
+                "{t}: {v} vs {}",
+                parabola(t)
+            );
+            assert!((dv - 0.02 * (t - 0.0371)).abs() < 1e-15);
+        }
+        // parabola + cubic sampled at n points: error at the midpoints shrinks ~8x per halving
+        let f = |x: f64| 0.5 * 0.02 * (x - 0.04).powi(2) + 3.0 * x.powi(3);
+        let err = |n: usize| {
+            let x: Vec<f64> = (0..=n).map(|i| 0.08 * i as f64 / n as f64).collect();
+            let y: Vec<f64> = x.iter().map(|&v| f(v)).collect();
+            let p = HermiteCubic::new(&x, &y).unwrap();
+            (0..n)
+                .map(|i| {
+                    let t = 0.5 * (x[i] + x[i + 1]);
+                    (p.eval(t).0 - f(t)).abs()
+                })
+                .fold(0.0, f64::max)
+        };
+        let (e1, e2, e3) = (err(20), err(40), err(80));
+        let order = ((e1 / e2).log2() + (e2 / e3).log2()) / 2.0;
+        println!("hermite cubic errors {e1:.3e} {e2:.3e} {e3:.3e}, order {order:.2}");
+        assert!(order > 2.7, "{order}");
+        assert!(e3 < 2e-9, "{e3}");
+    }
+
+    #[test]
+    fn refuses_unsorted_duplicate_or_non_finite_points() {
+        assert!(HermiteCubic::new(&[0.0, 1.0, 1.0], &[0.0, 1.0, 2.0]).is_none());
+        assert!(HermiteCubic::new(&[0.0, 2.0, 1.0], &[0.0, 1.0, 2.0]).is_none());
+        assert!(HermiteCubic::new(&[0.0, f64::NAN], &[0.0, 1.0]).is_none());
+        assert!(HermiteCubic::new(&[0.0, 1.0], &[0.0, f64::INFINITY]).is_none());
+        assert!(HermiteCubic::new(&[0.0], &[0.0]).is_none());
+    }
+}
