@@ -48,13 +48,20 @@ else
   record "fmpy cross-check" fail "Cross-Check rules: see $out/rules.log"
 fi
 
-if command -v fmi-sim >/dev/null 2>&1; then
-  if fmi-sim --model "$fmu" co-simulation -i "$inp" -o "$out/fmi-sim.csv" --ss "$step" -n 0 -f "$stop" >"$out/fmi-sim.log" 2>&1 &&
-    "$py" scripts/compare_result.py "$out/fmi-sim.csv" "$ref" >>"$out/fmi-sim.log" 2>&1; then
-    record "fmusim (fmi-sim)" pass "matches the reference"
+# simulate NAME LOG RESULT -- COMMAND...: run an importer, then compare its result with
+# the reference as fmpy's cross-check does.
+simulate() {
+  local name=$1 log=$2 result=$3; shift 4
+  if "$@" >"$log" 2>&1 && "$py" scripts/compare_result.py "$result" "$ref" >>"$log" 2>&1; then
+    record "$name" pass "matches the reference"
   else
-    record "fmusim (fmi-sim)" fail "see $out/fmi-sim.log"
+    record "$name" fail "see $log"
   fi
+}
+
+if command -v fmi-sim >/dev/null 2>&1; then
+  simulate "fmusim (fmi-sim)" "$out/fmi-sim.log" "$out/fmi-sim.csv" -- \
+    fmi-sim --model "$fmu" co-simulation -i "$inp" -o "$out/fmi-sim.csv" --ss "$step" -n 0 -f "$stop"
 else
   record "fmusim (fmi-sim)" skipped "not on PATH (cargo install fmi-sim)"
 fi
@@ -64,12 +71,8 @@ for c in fmuCheck.linux64 fmuCheck.darwin64 fmuCheck.win64; do
   command -v "$c" >/dev/null 2>&1 && { checker=$c; break; }
 done
 if [ -n "$checker" ]; then
-  if "$checker" -h "$step" -s "$stop" -i "$inp" -o "$out/fmuCheck.csv" -e "$out/fmuCheck.log" "$fmu" >"$out/fmuCheck.stdout" 2>&1 &&
-    "$py" scripts/compare_result.py "$out/fmuCheck.csv" "$ref" >>"$out/fmuCheck.log" 2>&1; then
-    record "FMU Compliance Checker" pass "$checker: matches the reference"
-  else
-    record "FMU Compliance Checker" fail "see $out/fmuCheck.log"
-  fi
+  simulate "FMU Compliance Checker" "$out/fmuCheck.log" "$out/fmuCheck.csv" -- \
+    "$checker" -h "$step" -s "$stop" -i "$inp" -o "$out/fmuCheck.csv" "$fmu"
 else
   record "FMU Compliance Checker" skipped "fmuCheck.<platform> not on PATH"
 fi

@@ -72,15 +72,7 @@ fn run() -> Result<PathBuf, String> {
     let (folder, prefix, suffix) = platform()?;
 
     if !no_build {
-        let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
-        let status = Command::new(cargo)
-            .current_dir(&root)
-            .args(["build", "--release", "--lib", "-p", "piston-lubrication"])
-            .status()
-            .map_err(|e| format!("cannot run cargo: {e}"))?;
-        if !status.success() {
-            return Err(format!("cargo build of the library failed ({status})"));
-        }
+        cargo_build(&root, &["--lib"], "the library")?;
     }
     let lib = target
         .join("release")
@@ -132,25 +124,25 @@ fn run() -> Result<PathBuf, String> {
     Ok(fmu)
 }
 
+/// `cargo build --release -p piston-lubrication <what_args>` in the workspace root.
+fn cargo_build(root: &Path, what_args: &[&str], what: &str) -> Result<(), String> {
+    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+    let status = Command::new(cargo)
+        .current_dir(root)
+        .args(["build", "--release", "-p", "piston-lubrication"])
+        .args(what_args)
+        .status()
+        .map_err(|e| format!("cannot run cargo: {e}"))?;
+    if !status.success() {
+        return Err(format!("cargo build of {what} failed ({status})"));
+    }
+    Ok(())
+}
+
 /// Builds `piston` and runs `piston cross-check` on the packaged FMU.
 fn write_cross_check(root: &Path, target: &Path, fmu: &Path, no_build: bool) -> Result<(), String> {
     if !no_build {
-        let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
-        let status = Command::new(cargo)
-            .current_dir(root)
-            .args([
-                "build",
-                "--release",
-                "--bin",
-                "piston",
-                "-p",
-                "piston-lubrication",
-            ])
-            .status()
-            .map_err(|e| format!("cannot run cargo: {e}"))?;
-        if !status.success() {
-            return Err(format!("cargo build of piston failed ({status})"));
-        }
+        cargo_build(root, &["--bin", "piston"], "piston")?;
     }
     let exe = target
         .join("release")
