@@ -12,14 +12,16 @@
 
 use crate::fmi2::model::{Access, BaseType, FmuModel, ModelMessage, StepError, VarInfo};
 use crate::fmi2::serial::fnv1a64;
+use crate::geometry::skirt_profile::SkirtProfile;
 use crate::model::variables::{
-    all_variables, Causality, InputId, Slot, VarType, Variability, Variable, REFERENCE_CRANK_SPEED,
-    SIGNALS,
+    all_variables, Causality, InputId, Slot, StringParamId, VarType, Variability, Variable,
+    REFERENCE_CRANK_SPEED, SIGNALS,
 };
 use crate::model::{Inputs, ModelError, PistonModel, Snapshot};
 use crate::params::{ParamError, ParamSpec, Parameters, PARAMETERS};
 use std::fmt::Write as _;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 /// FMI modelIdentifier (name of the shared library and of the FMU file).
 pub const MODEL_IDENTIFIER: &str = "PistonLubrication";
@@ -83,6 +85,12 @@ pub struct PistonFmu {
     initialized: bool,
     model: Option<PistonModel>,
     messages: Vec<ModelMessage>,
+    /// The FMU's resources folder, where relative table names are looked up.
+    resource_dir: Option<PathBuf>,
+    /// skirtProfileFile as set (empty: the barrel).
+    skirt_profile_file: String,
+    /// The table it names, loaded and checked when the model is built.
+    skirt_profile: Option<Arc<SkirtProfile>>,
 }
 
 /// A complete saved state of [`PistonFmu`].
@@ -94,10 +102,12 @@ pub struct PistonFmuState {
     tolerance_set_by_importer: bool,
     initialized: bool,
     model: Option<Snapshot>,
+    skirt_profile_file: String,
+    skirt_profile: Option<Arc<SkirtProfile>>,
 }
 
 /// Version of the payload written by [`PistonFmu::serialize_state`].
-const PAYLOAD_VERSION: u32 = 1;
+const PAYLOAD_VERSION: u32 = 2;
 
 /// The row of the variable table for a value reference, without allocating.
 pub fn variable(value_reference: u32) -> Option<Variable> {
@@ -121,11 +131,53 @@ fn model_error(e: ModelError) -> String {
     e.to_string()
 }
 
+/// The file a table parameter names: an absolute path as given, any other name inside
+/// the FMU's resources folder.
+fn resolve_table(name: &str, resource_dir: Option<&Path>) -> Result<PathBuf, String> {
+    let path = Path::new(name);
+    if path.is_absolute() {
+        return Ok(path.to_path_buf());
+    }
+    match resource_dir {
+        Some(dir) => Ok(dir.join(path)),
+        None => Err(format!(
+            "'{name}' is not an absolute path and the importer gave no resources folder to look in"
+        )),
+    }
+}
+
+/// Loads and checks the skirt shape table `name` for `params` (None for "").
+fn load_skirt_profile(
+    name: &str,
+    params: &Parameters,
+    resource_dir: Option<&Path>,
+) -> Result<Option<Arc<SkirtProfile>>, String> {
+    if name.is_empty() {
+        return Ok(None);
+    }
+    let path = resolve_table(name, resource_dir)?;
+    SkirtProfile::load(
+        &path,
+        params.skirt_length,
+        params.clearance,
+        params.skirt_half_angle,
+    )
+    .map(|p| Some(Arc::new(p)))
+    .map_err(|e| format!("skirtProfileFile: {e}"))
+}
+
 impl PistonFmu {
     fn ensure_model(&mut self) -> Result<&mut PistonModel, String> {
         if self.model.is_none() {
+            let profile = load_skirt_profile(
+                &self.skirt_profile_file,
+                &self.params,
+                self.resource_dir.as_deref(),
+            )?;
             let mut m =
-                PistonModel::new(self.params.clone(), self.start_time_s).map_err(model_error)?;
+                PistonModel::with_profile(self.params.clone(), self.start_time_s, profile.clone())
+                    .map_err(model_error)?;
+            self.skirt_profile = profile;
             m.set_inputs(self.inputs).map_err(model_error)?;
             self.model = Some(m);
         }
@@ -187,7 +239,7 @@ impl FmuModel for PistonFmu {
         guid()
     }
 
-    fn new(_resource_dir: Option<PathBuf>) -> Self {
+    fn new(resource_dir: Option<PathBuf>) -> Self {
         Self {
             params: Parameters::reference_engine(),
             inputs: Inputs::default(),
@@ -197,6 +249,9 @@ impl FmuModel for PistonFmu {
             initialized: false,
             model: None,
             messages: Vec::new(),
+            resource_dir,
+            skirt_profile_file: String::new(),
+            skirt_profile: None,
         }
     }
 
@@ -207,6 +262,7 @@ impl FmuModel for PistonFmu {
             base_type: match v.var_type {
                 VarType::Real => BaseType::Real,
                 VarType::Integer => BaseType::Integer,
+                VarType::String => BaseType::String,
             },
             access: match (v.causality, v.variability) {
                 (Causality::Input, _) => Access::Input,
@@ -228,6 +284,7 @@ impl FmuModel for PistonFmu {
                 .get_index(i)
                 .ok_or_else(|| format!("no parameter #{i}")),
             Slot::Output(id) => Ok(self.ensure_model()?.outputs().get(id)),
+            Slot::StringParameter(_) => Err(format!("'{}' is a String", v.name)),
         }
     }
 
@@ -238,6 +295,30 @@ impl FmuModel for PistonFmu {
             Slot::Input(id) => self.set_input(id, value),
             Slot::Parameter(i) => self.set_parameter(i, value),
             Slot::Output(_) => Err(format!("'{}' is an output", v.name)),
+            Slot::StringParameter(_) => Err(format!("'{}' is a String", v.name)),
+        }
+    }
+
+    fn get_string(&mut self, value_reference: u32) -> Result<String, String> {
+        match variable(value_reference).map(|v| v.slot) {
+            Some(Slot::StringParameter(StringParamId::SkirtProfileFile)) => {
+                Ok(self.skirt_profile_file.clone())
+            }
+            _ => Err(format!("value reference {value_reference} is not a String")),
+        }
+    }
+
+    fn set_string(&mut self, value_reference: u32, value: &str) -> Result<(), String> {
+        match variable(value_reference).map(|v| v.slot) {
+            Some(Slot::StringParameter(StringParamId::SkirtProfileFile)) => {
+                // Checked when the model is built (fmi2ExitInitializationMode, or the
+                // first output read), with the parameters then in force.
+                self.skirt_profile_file = value.to_string();
+                self.skirt_profile = None;
+                self.model = None;
+                Ok(())
+            }
+            _ => Err(format!("value reference {value_reference} is not a String")),
         }
     }
 
@@ -344,6 +425,8 @@ impl FmuModel for PistonFmu {
             tolerance_set_by_importer: self.tolerance_set_by_importer,
             initialized: self.initialized,
             model: self.model.as_ref().map(PistonModel::snapshot),
+            skirt_profile_file: self.skirt_profile_file.clone(),
+            skirt_profile: self.skirt_profile.clone(),
         }
     }
 
@@ -351,14 +434,23 @@ impl FmuModel for PistonFmu {
         let model = match &s.model {
             None => None,
             Some(snap) => {
+                let same_shape = self.skirt_profile_file == s.skirt_profile_file
+                    && self.skirt_profile == s.skirt_profile;
                 let mut m = match self.model.take() {
-                    Some(m) if *m.params() == s.params => m,
-                    _ => PistonModel::new(s.params.clone(), s.start_time_s).map_err(model_error)?,
+                    Some(m) if *m.params() == s.params && same_shape => m,
+                    _ => PistonModel::with_profile(
+                        s.params.clone(),
+                        s.start_time_s,
+                        s.skirt_profile.clone(),
+                    )
+                    .map_err(model_error)?,
                 };
                 m.restore(snap);
                 Some(m)
             }
         };
+        self.skirt_profile_file = s.skirt_profile_file.clone();
+        self.skirt_profile = s.skirt_profile.clone();
         self.params = s.params.clone();
         self.inputs = s.inputs;
         self.start_time_s = s.start_time_s;
@@ -382,6 +474,8 @@ impl FmuModel for PistonFmu {
         ] {
             out.extend_from_slice(&v.to_le_bytes());
         }
+        out.extend_from_slice(&(s.skirt_profile_file.len() as u64).to_le_bytes());
+        out.extend_from_slice(s.skirt_profile_file.as_bytes());
         out.push(u8::from(s.tolerance_set_by_importer));
         out.push(u8::from(s.initialized));
         match &s.model {
@@ -427,6 +521,20 @@ impl FmuModel for PistonFmu {
                 "state holds start time {start_time_s} s, not finite"
             ));
         }
+        let name_len = r.u64()? as usize;
+        if name_len > crate::fmi2::model::MAX_STRING_BYTES {
+            return Err(format!(
+                "state holds a skirtProfileFile of {name_len} bytes"
+            ));
+        }
+        let skirt_profile_file = std::str::from_utf8(r.take(name_len)?)
+            .map_err(|_| "state holds a skirtProfileFile that is not UTF-8".to_string())?
+            .to_string();
+        // The table is read again here, from this instance's resources (a state carries
+        // the name, not the table): a state that names a table this FMU cannot read is
+        // refused.
+        let skirt_profile =
+            load_skirt_profile(&skirt_profile_file, &params, self.resource_dir.as_deref())?;
         let tolerance_set_by_importer = r.u8()? != 0;
         let initialized = r.u8()? != 0;
         let model = match r.u8()? {
@@ -434,7 +542,9 @@ impl FmuModel for PistonFmu {
             1 => {
                 let len = r.u64()? as usize;
                 let blob = r.take(len)?;
-                let mut m = PistonModel::new(params.clone(), start_time_s).map_err(model_error)?;
+                let mut m =
+                    PistonModel::with_profile(params.clone(), start_time_s, skirt_profile.clone())
+                        .map_err(model_error)?;
                 let snap = m.deserialize(blob).map_err(model_error)?;
                 check_snapshot(&mut m, &snap)?;
                 Some(snap)
@@ -454,6 +564,8 @@ impl FmuModel for PistonFmu {
             tolerance_set_by_importer,
             initialized,
             model,
+            skirt_profile_file,
+            skirt_profile,
         })
     }
 
@@ -707,7 +819,7 @@ fn model_description_with_guid(guid: &str) -> String {
                 let (_, _, limit) = input_range(id);
                 Some((-limit, limit))
             }
-            Slot::Output(_) => None,
+            Slot::Output(_) | Slot::StringParameter(_) => None,
         };
         let mut attrs = String::new();
         if v.var_type == VarType::Real {
@@ -727,9 +839,13 @@ fn model_description_with_guid(guid: &str) -> String {
         if let Some(s) = v.start {
             let _ = write!(attrs, " start=\"{}\"", xml_number(s));
         }
+        if v.var_type == VarType::String {
+            attrs.push_str(" start=\"\"");
+        }
         let tag = match v.var_type {
             VarType::Real => "Real",
             VarType::Integer => "Integer",
+            VarType::String => "String",
         };
         let _ = writeln!(x, "      <{tag}{attrs}/>");
         let _ = writeln!(x, "    </ScalarVariable>");
@@ -830,7 +946,10 @@ mod tests {
 
     #[test]
     fn every_unit_and_display_unit_is_declared() {
-        for v in all_variables() {
+        for v in all_variables()
+            .into_iter()
+            .filter(|v| v.var_type != VarType::String)
+        {
             assert!(
                 unit_is_declared(v.unit, v.display_unit),
                 "{} {} {:?}",

@@ -13,11 +13,13 @@
 //! with direct feedthrough (crank torque, reactions) follow the gas force at t.
 
 use crate::gas::GasForce;
+use crate::geometry::skirt_profile::SkirtProfile;
 use crate::model::{Inputs, ModelError, PistonModel};
 use crate::params::Parameters;
 use crate::report::Sample;
 use serde::Serialize;
 use std::f64::consts::PI;
+use std::sync::Arc;
 use std::time::Instant;
 
 /// How to run.
@@ -33,6 +35,8 @@ pub struct RunOptions {
     pub min_cycles: usize,
     /// Periodicity: stop when max |Δe| between consecutive cycles < this fraction of the clearance.
     pub periodic_fraction_of_clearance: f64,
+    /// A measured skirt shape in place of the barrel parameters.
+    pub skirt_profile: Option<Arc<SkirtProfile>>,
 }
 
 impl Default for RunOptions {
@@ -43,6 +47,7 @@ impl Default for RunOptions {
             max_cycles: 10,
             min_cycles: 2,
             periodic_fraction_of_clearance: 0.01,
+            skirt_profile: None,
         }
     }
 }
@@ -103,7 +108,7 @@ pub fn run_to_periodic(
     options: &RunOptions,
     mut progress: impl FnMut(usize, usize, usize),
 ) -> Result<RunResult, ModelError> {
-    let mut model = PistonModel::new(params.clone(), 0.0)?;
+    let mut model = PistonModel::with_profile(params.clone(), 0.0, options.skirt_profile.clone())?;
     let n = steps_per_cycle(options.step_angle_rad);
     let dt = 4.0 * PI / n as f64 / options.crank_speed_rad_s;
     let clearance = params.clearance;

@@ -292,3 +292,91 @@ fn a_new_gas_force_moves_the_mechanism_outputs_at_once_as_the_rigid_mechanism_do
     assert_eq!(other.outputs(), after);
     assert_eq!(other.inputs().gas_force_n, g1);
 }
+
+fn reference_table() -> std::sync::Arc<piston_lubrication::geometry::skirt_profile::SkirtProfile> {
+    let p = Parameters::reference_engine();
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("resources/reference_skirt_profile.csv");
+    std::sync::Arc::new(
+        piston_lubrication::geometry::skirt_profile::SkirtProfile::load(
+            &path,
+            p.skirt_length,
+            p.clearance,
+            p.skirt_half_angle,
+        )
+        .expect("the packaged reference table"),
+    )
+}
+
+fn periodic_with(
+    params: &Parameters,
+    gas: &GasForce,
+    profile: Option<std::sync::Arc<piston_lubrication::geometry::skirt_profile::SkirtProfile>>,
+) -> CycleSummary {
+    let options = RunOptions {
+        max_cycles: 6,
+        skirt_profile: profile,
+        ..Default::default()
+    };
+    let r = run_to_periodic(params, gas, &options, |_, _, _| {}).expect("periodic run");
+    assert!(r.summary.periodic, "{:?}", r.summary);
+    r.summary
+}
+
+#[test]
+fn a_skirt_table_sampled_from_the_barrel_reproduces_the_barrel_cycle() {
+    let p = Parameters::reference_engine();
+    let gas = GasForce::reference(&p);
+    let barrel = periodic_with(&p, &gas, None);
+    let table = periodic_with(&p, &gas, Some(reference_table()));
+    let rel = |a: f64, b: f64| (a - b).abs() / b.abs();
+    let d = [
+        rel(table.friction_power_loss_w, barrel.friction_power_loss_w),
+        rel(table.peak_side_force_n, barrel.peak_side_force_n),
+        rel(table.min_film_thickness_m, barrel.min_film_thickness_m),
+    ];
+    println!(
+        "table vs barrel: friction loss {:.2e}, peak sideForce {:.2e}, min film {:.2e}",
+        d[0], d[1], d[2]
+    );
+    assert!(d.iter().all(|&x| x <= 1e-3), "{d:?}");
+}
+
+#[test]
+fn skirt_ovality_opens_the_gap_toward_the_pin_and_lowers_friction() {
+    // 60 um diametral ovality over the whole skirt (pin-axis diameter smaller), on the
+    // reference barrel: the film thickens away from the thrust axis, so the shear there
+    // (~ mu U / h) and the friction loss fall; the thrust-axis film is unchanged.
+    let p = Parameters::reference_engine();
+    let gas = GasForce::reference(&p);
+    let dir = std::env::temp_dir().join(format!("ovality-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("oval.csv");
+    let mut text = String::from("axial_position_m,radial_drop_m,ovality_m\n");
+    for i in 0..=40 {
+        let y = p.skirt_length * i as f64 / 40.0;
+        let drop = 0.5 * p.profile_curvature * (y - 0.5 * p.skirt_length).powi(2);
+        text.push_str(&format!("{y:e},{drop:e},60e-6\n"));
+    }
+    std::fs::write(&path, text).unwrap();
+    let oval = piston_lubrication::geometry::skirt_profile::SkirtProfile::load(
+        &path,
+        p.skirt_length,
+        p.clearance,
+        p.skirt_half_angle,
+    )
+    .unwrap();
+    let round = periodic_with(&p, &gas, None);
+    let s = periodic_with(&p, &gas, Some(std::sync::Arc::new(oval)));
+    println!(
+        "ovality 60 um: friction loss {:.2} -> {:.2} W, peak sideForce {:.0} -> {:.0} N, min film {:.2} -> {:.2} um",
+        round.friction_power_loss_w,
+        s.friction_power_loss_w,
+        round.peak_side_force_n,
+        s.peak_side_force_n,
+        1e6 * round.min_film_thickness_m,
+        1e6 * s.min_film_thickness_m
+    );
+    assert!(s.friction_power_loss_w < 0.97 * round.friction_power_loss_w);
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -50,6 +50,13 @@ fn packaged_model_description_is_the_variable_table() {
         let start = match &x.elem {
             ScalarVariableElement::Real(r) => r.start,
             ScalarVariableElement::Integer(i) => i.start.map(f64::from),
+            ScalarVariableElement::String => {
+                assert_eq!(
+                    t.var_type,
+                    piston_lubrication::model::variables::VarType::String
+                );
+                None
+            }
             other => panic!("{}: unexpected {other:?}", t.name),
         };
         assert_eq!(start, t.start, "{}", t.name);

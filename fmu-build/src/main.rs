@@ -5,7 +5,8 @@
 //!    checks that the committed top-level `modelDescription.xml` equals it (or rewrites the
 //!    file with `--write-model-description`);
 //! 3. writes `target/fmu/PistonLubrication.fmu`: modelDescription.xml, the binary under
-//!    binaries/<platform>/, documentation/index.html (generated from the XML) and model.png.
+//!    binaries/<platform>/, documentation/index.html (generated from the XML), model.png and
+//!    the repository's `resources/` files (the reference engine's tables).
 //!
 //! With `--cross-check` it then builds the `piston` command and runs `piston cross-check`,
 //! which writes the FMI Cross-Check tree `target/cross-check/fmus/2.0/cs/<platform>/
@@ -117,11 +118,35 @@ fn run() -> Result<PathBuf, String> {
         ),
         ("model.png".into(), icon::model_png()?),
     ];
+    let mut entries = entries;
+    entries.extend(resource_files(&root.join("resources"))?);
     write_zip(&fmu, &entries)?;
     if cross_check {
         write_cross_check(&root, &target, &fmu, no_build)?;
     }
     Ok(fmu)
+}
+
+/// The files of the repository's `resources/` folder (the reference engine's tables), as
+/// `resources/<name>` entries of the FMU, sorted by name.
+fn resource_files(dir: &Path) -> Result<Vec<(String, Vec<u8>)>, String> {
+    let mut out = Vec::new();
+    if !dir.is_dir() {
+        return Ok(out);
+    }
+    for entry in std::fs::read_dir(dir).map_err(|e| format!("{}: {e}", dir.display()))? {
+        let path = entry.map_err(|e| e.to_string())?.path();
+        if path.is_file() {
+            let name = path
+                .file_name()
+                .and_then(|n| n.to_str())
+                .ok_or_else(|| format!("{}: not a UTF-8 file name", path.display()))?;
+            let bytes = std::fs::read(&path).map_err(|e| format!("{}: {e}", path.display()))?;
+            out.push((format!("resources/{name}"), bytes));
+        }
+    }
+    out.sort();
+    Ok(out)
 }
 
 /// `cargo build --release -p piston-lubrication <what_args>` in the workspace root.

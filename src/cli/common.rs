@@ -1,10 +1,12 @@
 //! Pieces shared by the subcommands: parameter sets from files and `--set`, gas traces.
 
 use crate::gas::{GasForce, SyntheticPressure};
+use crate::geometry::skirt_profile::SkirtProfile;
 use crate::params::Parameters;
 use crate::simulation::RunOptions;
 use clap::Args;
 use std::path::PathBuf;
+use std::sync::Arc;
 
 /// Where the parameters come from.
 #[derive(Debug, Clone, Args)]
@@ -16,18 +18,61 @@ pub struct EngineArgs {
     /// Parameter override NAME=VALUE in SI units (FMU parameter names), repeatable.
     #[arg(long = "set", value_name = "NAME=VALUE")]
     pub set: Vec<String>,
+    /// Measured skirt shape table (CSV; docs/geometry.md), in place of the barrel; wins
+    /// over the engine file's `skirtProfileFile`.
+    #[arg(long, value_name = "FILE.csv")]
+    pub skirt_profile: Option<PathBuf>,
 }
 
+/// Keys of an engine file that name tables rather than parameters; their paths are
+/// relative to the engine file.
+pub const ENGINE_TABLE_KEYS: &[&str] = &["skirtProfileFile"];
+
 impl EngineArgs {
+    /// The engine file's JSON object without its table keys, and those keys' paths
+    /// resolved against the file's folder.
+    fn engine_file(&self) -> Result<Option<(serde_json::Value, Option<PathBuf>)>, String> {
+        let Some(path) = &self.engine else {
+            return Ok(None);
+        };
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+        let mut value: serde_json::Value =
+            serde_json::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))?;
+        let mut profile = None;
+        if let Some(obj) = value.as_object_mut() {
+            for key in ENGINE_TABLE_KEYS {
+                match obj.remove(*key) {
+                    None => {}
+                    Some(serde_json::Value::String(name)) if name.is_empty() => {}
+                    Some(serde_json::Value::String(name)) => {
+                        let folder = path.parent().unwrap_or(std::path::Path::new("."));
+                        profile = Some(folder.join(name));
+                    }
+                    Some(other) => {
+                        return Err(format!(
+                            "{}: '{key}' must be a file name (a string), got {other}",
+                            path.display()
+                        ))
+                    }
+                }
+            }
+        }
+        Ok(Some((value, profile)))
+    }
+
     /// The validated parameter set.
     pub fn parameters(&self) -> Result<Parameters, String> {
-        let mut p = match &self.engine {
-            Some(path) => {
-                let text = std::fs::read_to_string(path)
-                    .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
-                serde_json::from_str::<Parameters>(&text)
-                    .map_err(|e| format!("{}: {e}", path.display()))?
-            }
+        let mut p = match self.engine_file()? {
+            Some((value, _)) => serde_json::from_value::<Parameters>(value).map_err(|e| {
+                format!(
+                    "{}: {e}",
+                    self.engine
+                        .as_deref()
+                        .unwrap_or(std::path::Path::new(""))
+                        .display()
+                )
+            })?,
             None => Parameters::reference_engine(),
         };
         for a in &self.set {
@@ -35,6 +80,28 @@ impl EngineArgs {
         }
         p.validate().map_err(|e| e.to_string())?;
         Ok(p)
+    }
+}
+
+impl EngineArgs {
+    /// The measured skirt shape, if one is given (`--skirt-profile`, else the engine
+    /// file's `skirtProfileFile`), loaded and checked against `params`.
+    pub fn skirt_profile(&self, params: &Parameters) -> Result<Option<Arc<SkirtProfile>>, String> {
+        let path = match &self.skirt_profile {
+            Some(p) => Some(p.clone()),
+            None => self.engine_file()?.and_then(|(_, p)| p),
+        };
+        let Some(path) = path else {
+            return Ok(None);
+        };
+        SkirtProfile::load(
+            &path,
+            params.skirt_length,
+            params.clearance,
+            params.skirt_half_angle,
+        )
+        .map(|p| Some(Arc::new(p)))
+        .map_err(|e| format!("skirt profile: {e}"))
     }
 }
 

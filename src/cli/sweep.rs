@@ -40,7 +40,8 @@ pub fn run(args: &SweepArgs) -> Result<(), String> {
         .collect::<Result<_, _>>()?;
     // Fail early on a bad gas option rather than in every worker.
     args.gas.gas_force(&base)?;
-    let options = args.run.options()?;
+    let mut options = args.run.options()?;
+    options.skirt_profile = args.engine.skirt_profile(&base)?;
     std::fs::create_dir_all(&args.out).map_err(|e| format!("{}: {e}", args.out.display()))?;
     let csv = args.out.join("sweep.csv");
     let total: usize = axes.iter().map(|a| a.values.len()).product();

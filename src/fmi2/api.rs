@@ -33,6 +33,9 @@ pub struct Instance<M: FmuModel> {
     experiment_set: bool,
     stop_time_s: Option<f64>,
     model: M,
+    /// The strings the last fmi2GetString returned (valid until the next call, as the
+    /// standard requires).
+    strings: Vec<CString>,
 }
 
 /// One saved state (what fmi2FMUstate points to).
@@ -239,6 +242,7 @@ pub unsafe fn instantiate<M: FmuModel>(
             experiment_set: false,
             stop_time_s: None,
             model: M::new(dir),
+            strings: Vec::new(),
         });
         Box::into_raw(inst) as Fmi2Component
     })
@@ -603,7 +607,112 @@ pub unsafe fn set_integer<M: FmuModel>(
     }
 }
 
-/// fmi2GetBoolean, fmi2GetString, fmi2SetBoolean, fmi2SetString: the FMU has no such
+/// fmi2GetString: the pointers written to `value` stay valid until the next call on the
+/// instance (they point into the instance's own buffer).
+///
+/// # Safety
+/// `vr` and `value` point to `nvr` elements when nvr > 0.
+pub unsafe fn get_string<M: FmuModel>(
+    c: Fmi2Component,
+    vr: *const Fmi2ValueReference,
+    nvr: usize,
+    value: *mut Fmi2String,
+) -> Fmi2Status {
+    const F: &str = "fmi2GetString";
+    unsafe {
+        with_instance::<M>(c, F, |inst| {
+            let (Some(vrs), Some(out)) = (slice(vr, nvr), slice_mut(value, nvr)) else {
+                return inst.fail(F, "vr or value is NULL but nvr > 0");
+            };
+            let mut strings = Vec::with_capacity(nvr);
+            for r in vrs {
+                if let Err(s) = lookup(inst, F, *r, BaseType::String) {
+                    return s;
+                }
+                match inst.model.get_string(*r) {
+                    // a model string never holds NUL (set_string refuses it)
+                    Ok(v) => strings.push(CString::new(v).unwrap_or_default()),
+                    Err(e) => return inst.fail(F, &e),
+                }
+            }
+            inst.strings = strings;
+            for (o, s) in out.iter_mut().zip(&inst.strings) {
+                *o = s.as_ptr();
+            }
+            Fmi2Status::Ok
+        })
+    }
+}
+
+/// Reads a NUL-terminated string of at most `max` bytes without reading past its NUL or
+/// past `max + 1` bytes.
+///
+/// # Safety
+/// `p` is non-NULL and readable up to its NUL or `max + 1` bytes, whichever comes first.
+unsafe fn bounded_c_str<'a>(p: *const std::os::raw::c_char, max: usize) -> Result<&'a str, String> {
+    let mut n = 0;
+    // SAFETY: caller contract; we stop at the first NUL.
+    while unsafe { *p.add(n) } != 0 {
+        n += 1;
+        if n > max {
+            return Err(format!("longer than {max} bytes"));
+        }
+    }
+    // SAFETY: the n bytes before the NUL were just read.
+    let bytes = unsafe { std::slice::from_raw_parts(p.cast::<u8>(), n) };
+    std::str::from_utf8(bytes).map_err(|e| format!("not UTF-8 ({e})"))
+}
+
+/// fmi2SetString: every reference, access, pointer, encoding and length is checked before
+/// anything is set.
+///
+/// # Safety
+/// `vr` and `value` point to `nvr` elements when nvr > 0; each non-NULL string is
+/// NUL-terminated (or at least [`crate::fmi2::model::MAX_STRING_BYTES`] + 1 bytes long).
+pub unsafe fn set_string<M: FmuModel>(
+    c: Fmi2Component,
+    vr: *const Fmi2ValueReference,
+    nvr: usize,
+    value: *const Fmi2String,
+) -> Fmi2Status {
+    const F: &str = "fmi2SetString";
+    unsafe {
+        with_instance::<M>(c, F, |inst| {
+            let (Some(vrs), Some(vals)) = (slice(vr, nvr), slice(value, nvr)) else {
+                return inst.fail(F, "vr or value is NULL but nvr > 0");
+            };
+            let mut texts = Vec::with_capacity(nvr);
+            for (r, p) in vrs.iter().zip(vals) {
+                let info = match lookup(inst, F, *r, BaseType::String) {
+                    Ok(i) => i,
+                    Err(s) => return s,
+                };
+                if let Err(s) = check_settable(inst, F, &info) {
+                    return s;
+                }
+                if p.is_null() {
+                    return inst.fail(F, &format!("the value for '{}' is NULL", info.name));
+                }
+                match bounded_c_str(*p, crate::fmi2::model::MAX_STRING_BYTES) {
+                    Ok(t) => texts.push(t.to_string()),
+                    Err(why) => {
+                        return inst.fail(F, &format!("the value for '{}' is {why}", info.name))
+                    }
+                }
+            }
+            for (r, t) in vrs.iter().zip(&texts) {
+                let res = inst.model.set_string(*r, t);
+                inst.flush_messages();
+                if let Err(e) = res {
+                    return inst.fail(F, &e);
+                }
+            }
+            Fmi2Status::Ok
+        })
+    }
+}
+
+/// fmi2GetBoolean, fmi2SetBoolean: the FMU has no such
 /// variables, so any value reference is unknown; nvr = 0 is fine.
 ///
 /// # Safety

@@ -144,9 +144,7 @@ macro_rules! export_fmi2 {
                 nvr: usize,
                 value: *mut Fmi2String,
             ) -> Fmi2Status {
-                unsafe {
-                    api::no_variables_of_type::<M, Fmi2String>(c, "fmi2GetString", vr, nvr, value)
-                }
+                unsafe { api::get_string::<M>(c, vr, nvr, value) }
             }
             #[no_mangle]
             pub unsafe extern "C" fn fmi2SetReal(
@@ -184,9 +182,7 @@ macro_rules! export_fmi2 {
                 nvr: usize,
                 value: *const Fmi2String,
             ) -> Fmi2Status {
-                unsafe {
-                    api::no_variables_of_type::<M, Fmi2String>(c, "fmi2SetString", vr, nvr, value)
-                }
+                unsafe { api::set_string::<M>(c, vr, nvr, value) }
             }
             #[no_mangle]
             pub unsafe extern "C" fn fmi2GetFMUstate(

@@ -3,6 +3,9 @@
 
 use std::path::PathBuf;
 
+/// Longest String value fmi2SetString accepts [bytes, without the terminating NUL].
+pub const MAX_STRING_BYTES: usize = 4096;
+
 /// What an importer may do with a variable (causality and variability in one).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Access {
@@ -23,6 +26,8 @@ pub enum BaseType {
     Real,
     /// fmi2Integer.
     Integer,
+    /// fmi2String (UTF-8 text).
+    String,
 }
 
 /// What the glue needs to know about a value reference.
@@ -89,6 +94,21 @@ pub trait FmuModel: Sized + Send + 'static {
     fn get_integer(&mut self, value_reference: u32) -> Result<i32, String>;
     /// Writes an Integer.
     fn set_integer(&mut self, value_reference: u32, value: i32) -> Result<(), String>;
+
+    /// Reads a String (the glue has checked the type). None by default.
+    fn get_string(&mut self, value_reference: u32) -> Result<String, String> {
+        Err(format!(
+            "no String variable has value reference {value_reference}"
+        ))
+    }
+    /// Writes a String: valid UTF-8, at most [`MAX_STRING_BYTES`] bytes (the glue has
+    /// checked type, access, NULL pointers, encoding and length). None by default.
+    fn set_string(&mut self, value_reference: u32, value: &str) -> Result<(), String> {
+        let _ = value;
+        Err(format!(
+            "no String variable has value reference {value_reference}"
+        ))
+    }
 
     /// fmi2SetupExperiment: start time [s] and the importer's tolerance, if defined.
     fn setup_experiment(&mut self, start_time_s: f64, tolerance: Option<f64>)

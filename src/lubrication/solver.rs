@@ -26,6 +26,7 @@ use super::flow_factors::FlowFactors;
 use super::forces::{pressure_loads, PressureWeights};
 use super::mesh::{Mesh, NO_DOF};
 use super::reynolds::{GaussInputs, ReynoldsSystem, SolveStats};
+use crate::geometry::skirt_profile::SkirtProfile;
 use crate::params::Parameters;
 use crate::skirt::{SkirtError, SkirtForceModel, SkirtKinematics, SkirtLoad};
 
@@ -125,6 +126,14 @@ impl FilmSolver {
     /// should have passed [`Parameters::validate`]; meshes outside 2..=400 elements per
     /// direction are refused here too, so a bad count cannot exhaust memory).
     pub fn new(p: &Parameters) -> Result<Self, SkirtError> {
+        Self::with_profile(p, None)
+    }
+
+    /// As [`FilmSolver::new`], with a measured skirt shape instead of the barrel.
+    pub fn with_profile(
+        p: &Parameters,
+        profile: Option<Arc<SkirtProfile>>,
+    ) -> Result<Self, SkirtError> {
         for (count, name) in [
             (p.mesh_circumferential, "meshCircumferential"),
             (p.mesh_axial, "meshAxial"),
@@ -143,7 +152,7 @@ impl FilmSolver {
             p.mesh_axial_count(),
         );
         let system = ReynoldsSystem::new(&mesh, 1.0, 1.0)?;
-        let geometry = SkirtGeometry::from_parameters(p);
+        let geometry = SkirtGeometry::from_parameters(p).with_table(profile, p.skirt_half_angle);
         let ng = mesh.gauss_count();
         let mut g = GaussGeometry {
             cos_alpha: Vec::with_capacity(ng),
@@ -158,8 +167,9 @@ impl FilmSolver {
             let y = mesh.gauss_y_m[gi];
             g.cos_alpha.push(alpha.cos());
             g.y_m.push(y);
-            g.profile_m.push(geometry.profile_m(y));
-            g.profile_slope.push(geometry.profile_slope(y));
+            let (gap, slope) = geometry.gap_change_m(alpha, y);
+            g.profile_m.push(gap);
+            g.profile_slope.push(slope);
             g.friction_lever_m
                 .push(p.piston_radius * alpha.cos() - p.pin_offset);
             g.weight_m2

@@ -12,6 +12,7 @@
 
 pub mod variables;
 
+use crate::geometry::skirt_profile::SkirtProfile;
 use crate::lubrication::{FilmNode, FilmSolver};
 use crate::multibody::forces::skirt_kinematics;
 use crate::multibody::{
@@ -19,6 +20,7 @@ use crate::multibody::{
 };
 use crate::params::{ParamError, Parameters};
 use crate::skirt::SkirtForceModel;
+use std::sync::Arc;
 use thiserror::Error;
 use variables::{InputId, OutputId};
 
@@ -152,6 +154,16 @@ impl PistonModel {
     /// their start values (reference crank speed, zero gas force). The piston starts
     /// centred and upright; the outputs at the start time include one film solve.
     pub fn new(params: Parameters, start_time_s: f64) -> Result<Self, ModelError> {
+        Self::with_profile(params, start_time_s, None)
+    }
+
+    /// As [`PistonModel::new`], with a measured skirt shape (profile, ovality, hot
+    /// growth; [`crate::geometry::skirt_profile`]) in place of the barrel parameters.
+    pub fn with_profile(
+        params: Parameters,
+        start_time_s: f64,
+        profile: Option<Arc<SkirtProfile>>,
+    ) -> Result<Self, ModelError> {
         params.validate()?;
         if !start_time_s.is_finite() {
             return Err(ModelError::BadTime {
@@ -160,10 +172,11 @@ impl PistonModel {
             });
         }
         let inputs = Inputs::default();
-        let film = FilmSolver::new(&params).map_err(|e| ModelError::StepFailed {
-            time_s: start_time_s,
-            reason: e.to_string(),
-        })?;
+        let film =
+            FilmSolver::with_profile(&params, profile).map_err(|e| ModelError::StepFailed {
+                time_s: start_time_s,
+                reason: e.to_string(),
+            })?;
         let config = MechanismConfig::from_parameters(&params);
         let multibody =
             Multibody::new(config, start_time_s, inputs.crank_speed_rad_s).map_err(|e| {

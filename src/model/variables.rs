@@ -33,6 +33,8 @@ pub enum VarType {
     Real,
     /// fmi2Integer.
     Integer,
+    /// fmi2String (start value always the empty string).
+    String,
 }
 
 /// What a value reference refers to inside the model.
@@ -44,6 +46,15 @@ pub enum Slot {
     Output(OutputId),
     /// Index into [`PARAMETERS`].
     Parameter(usize),
+    /// One of the String parameters.
+    StringParameter(StringParamId),
+}
+
+/// The String parameters (fixed, set before fmi2ExitInitializationMode).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum StringParamId {
+    /// skirtProfileFile: the measured skirt shape table (empty: the barrel parameters).
+    SkirtProfileFile,
 }
 
 /// The inputs.
@@ -177,7 +188,8 @@ pub const REFERENCE_CRANK_SPEED: f64 = 1680.0 * std::f64::consts::PI / 30.0;
 /// Value reference of the first parameter; parameter i has `PARAMETER_VR_BASE + i`.
 pub const PARAMETER_VR_BASE: u32 = 100;
 
-/// Inputs and outputs (value references 1..99). Parameters follow from [`PARAMETERS`].
+/// Inputs and outputs (value references 1..89). String parameters have 90..99, the
+/// numeric parameters follow from [`PARAMETERS`].
 pub const SIGNALS: &[Variable] = &[
     input("crankSpeed", 1, "rad/s", Some("rpm"), REFERENCE_CRANK_SPEED,
         "Crank angular speed; the crank angle increases with it", InputId::CrankSpeed),
@@ -223,6 +235,24 @@ pub const SIGNALS: &[Variable] = &[
         "Force of the crank on the main bearing, y component", OutputId::MainBearingForceY),
 ];
 
+/// Value reference of the first String parameter (between the outputs and
+/// [`PARAMETER_VR_BASE`]).
+pub const STRING_PARAMETER_VR_BASE: u32 = 90;
+
+/// The String parameters. An empty value means "not given".
+pub const STRING_PARAMETERS: &[Variable] = &[Variable {
+    name: "skirtProfileFile",
+    value_reference: STRING_PARAMETER_VR_BASE,
+    causality: Causality::Parameter,
+    variability: Variability::Fixed,
+    var_type: VarType::String,
+    unit: "",
+    display_unit: None,
+    start: None,
+    description: "Measured skirt shape table (CSV: axial_position_m, radial_drop_m [, ovality_m] [, thermal_growth_m]; docs/geometry.md): an absolute path, or a file name in the FMU's resources folder; empty = the barrel of profileCurvature and bulgePosition",
+    slot: Slot::StringParameter(StringParamId::SkirtProfileFile),
+}];
+
 /// The outputs' (name, value reference, id), in table order.
 pub fn outputs() -> impl Iterator<Item = (&'static str, u32, OutputId)> {
     SIGNALS.iter().filter_map(|v| match v.slot {
@@ -258,6 +288,7 @@ pub fn parameter_variable(index: usize) -> Option<Variable> {
 /// Every variable of the FMU, in value-reference order.
 pub fn all_variables() -> Vec<Variable> {
     let mut vars: Vec<Variable> = SIGNALS.to_vec();
+    vars.extend_from_slice(STRING_PARAMETERS);
     vars.extend((0..PARAMETERS.len()).filter_map(parameter_variable));
     vars
 }
@@ -269,6 +300,7 @@ pub fn lookup(value_reference: u32) -> Option<Variable> {
     }
     SIGNALS
         .iter()
+        .chain(STRING_PARAMETERS)
         .find(|v| v.value_reference == value_reference)
         .copied()
 }
