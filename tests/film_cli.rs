@@ -70,3 +70,37 @@ fn film_rejects_bad_parameters_with_exit_code_2_naming_them() {
         assert!(err.contains(name), "{set}: {err}");
     }
 }
+
+#[test]
+fn simulate_refuses_a_bad_skirt_table_naming_file_line_and_column() {
+    let dir = std::env::temp_dir().join(format!("cli-table-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let table = dir.join("bad.csv");
+    std::fs::write(
+        &table,
+        "axial_position_m,radial_drop_m\n0,0\n0.04,1e-5x\n0.0828,0\n",
+    )
+    .unwrap();
+    // through --skirt-profile, and through an engine file whose key is relative to it
+    let engine = dir.join("engine.json");
+    std::fs::write(
+        &engine,
+        r#"{"clearance": 4e-5, "skirtProfileFile": "bad.csv"}"#,
+    )
+    .unwrap();
+    for args in [
+        vec!["simulate", "--skirt-profile", table.to_str().unwrap()],
+        vec!["simulate", "--engine", engine.to_str().unwrap()],
+    ] {
+        let mut a = args.clone();
+        a.extend(["--out", dir.to_str().unwrap(), "--quiet"]);
+        let out = piston(&a);
+        assert_eq!(out.status.code(), Some(2));
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            err.contains("bad.csv, line 3, column 'radial_drop_m'") && err.contains("'1e-5x'"),
+            "{err}"
+        );
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
