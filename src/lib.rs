@@ -7,6 +7,7 @@
 //! `lubrication` and `multibody` know nothing of FMI; `fmi2` knows nothing of physics.
 
 pub mod cli;
+pub mod elastic;
 pub mod fmi2;
 pub mod fmu;
 pub mod gas;
