@@ -22,6 +22,8 @@ enum Command {
     Gas(cli::gas::GasTraceArgs),
     /// Write the FMI Cross-Check artifacts of the packaged FMU (reference from the library).
     CrossCheck(cli::cross_check::CrossCheckArgs),
+    /// Compute the skirt's radial compliance matrix with CalculiX (writes .mtx + node CSV).
+    Compliance(cli::compliance::ComplianceArgs),
 }
 
 fn main() {
@@ -32,6 +34,7 @@ fn main() {
         Command::Sweep(args) => cli::sweep::run(args),
         Command::Gas(args) => cli::gas::run(args),
         Command::CrossCheck(args) => cli::cross_check::run(args),
+        Command::Compliance(args) => cli::compliance::run(args),
     };
     if let Err(message) = result {
         eprintln!("error: {message}");

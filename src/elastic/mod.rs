@@ -6,11 +6,20 @@
 //! - [`compliance`]: [`compliance::Compliance`], C [m/N] on EHD nodes (α [rad], y' [m]),
 //!   loaded from a `.mtx` + node `.csv` with checks (square, sizes, finite, symmetric,
 //!   positive definite, nodes on the skirt).
+//! - [`fe_model`]: the CalculiX deck: structured C3D8I mesh of a cylindrical wall, the
+//!   skirt's supports and unit load cases.
+//! - [`ccx`]: running `ccx` and reading the displacements of its `.dat` file.
+//! - [`generator`]: the skirt compliance from the engine geometry (both arcs).
+//! - [`verification`]: the thin-ring check of the FE path.
 //!
-//! Units and sign convention: [`compliance`].
+//! Assumptions, units, node order and verification figures: docs/elastic.md.
 
+pub mod ccx;
 pub mod compliance;
+pub mod fe_model;
+pub mod generator;
 pub mod matrix_market;
+pub mod verification;
 
 /// A fresh, empty scratch directory for a test.
 #[cfg(test)]
@@ -26,3 +35,6 @@ pub(crate) fn test_dir(name: &str) -> std::path::PathBuf {
     std::fs::create_dir_all(&d).expect("create test dir");
     d
 }
+
+#[cfg(test)]
+mod tests;
