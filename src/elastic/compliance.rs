@@ -444,7 +444,9 @@ mod tests {
         let d = test_dir("compliance");
         let m = write(&d, "c.mtx", mtx);
         let n = write(&d, "c.csv", nodes);
-        Compliance::load(&m, &n, &G)
+        let r = Compliance::load(&m, &n, &G);
+        let _ = std::fs::remove_dir_all(&d);
+        r
     }
 
     #[test]
@@ -457,6 +459,7 @@ mod tests {
         let (m, n) = (d.join("o.mtx"), d.join("o.csv"));
         c.save(&m, &n, &["test".into()]).expect("save");
         assert_eq!(Compliance::load(&m, &n, &G).expect("reload"), c);
+        let _ = std::fs::remove_dir_all(&d);
     }
 
     #[test]

@@ -34,8 +34,9 @@ fn committed() -> Compliance {
 #[test]
 fn ring_n2_matches_thin_ring_theory_within_3_percent() {
     let case = RingCase::default();
+    let dir = test_dir("ring");
     let r = case
-        .solve(&test_dir("ring"))
+        .solve(&dir)
         .unwrap_or_else(|e| panic!("ring verification needs CalculiX: {e}"));
     eprintln!(
         "ring n=2: FE {:e} m, theory {:e} m, error {:+.3} %",
@@ -44,6 +45,7 @@ fn ring_n2_matches_thin_ring_theory_within_3_percent() {
         100.0 * r.relative_error()
     );
     assert!(r.relative_error().abs() < 0.03, "{r:?}");
+    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
@@ -115,7 +117,8 @@ fn coarse_regeneration_matches_committed_matrix() {
         EhdGrid::default(),
         Refinement::COARSE,
     );
-    let coarse = skirt_compliance(&spec, &test_dir("coarse"))
+    let dir = test_dir("coarse");
+    let coarse = skirt_compliance(&spec, &dir)
         .unwrap_or_else(|e| panic!("regeneration needs CalculiX: {e}"));
     assert!(coarse.asymmetry < 1e-3, "asymmetry {}", coarse.asymmetry);
     let (c, f) = (coarse.compliance.matrix(), full.matrix());
@@ -160,4 +163,5 @@ fn coarse_regeneration_matches_committed_matrix() {
         "worst interior diagonal difference {worst_rest}"
     );
     assert!(frob < 0.10, "Frobenius difference {frob}");
+    let _ = std::fs::remove_dir_all(&dir);
 }
