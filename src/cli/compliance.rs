@@ -34,7 +34,7 @@ pub struct ComplianceArgs {
     pub poisson_ratio: f64,
     /// Axial range FROM,TO [m below the skirt top] over which the arcs' side edges are
     /// simply supported by the pin-boss walls (default: the whole skirt).
-    #[arg(long, value_name = "FROM,TO", value_delimiter = ',', num_args = 2)]
+    #[arg(long, value_name = "FROM,TO", value_delimiter = ',')]
     pub side_support: Option<Vec<f64>>,
     /// Keep the CalculiX decks and output in DIR/ccx.
     #[arg(long)]
@@ -53,8 +53,15 @@ pub fn run(args: &ComplianceArgs) -> Result<(), String> {
         ..SkirtStructure::default()
     };
     if let Some(r) = &args.side_support {
-        if let [from, to] = r.as_slice() {
-            structure.side_support_m = [*from, *to];
+        match r.as_slice() {
+            [from, to] if from.is_finite() && to.is_finite() && from <= to => {
+                structure.side_support_m = [*from, *to];
+            }
+            _ => {
+                return Err(format!(
+                    "--side-support needs FROM,TO in m with FROM <= TO, got {r:?}"
+                ))
+            }
         }
     }
     let mut refinement = if args.coarse {
