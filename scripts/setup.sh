@@ -5,6 +5,7 @@
 #   pkg-config, libfontconfig1-dev, fonts-dejavu-core   plot labels (plotters)
 #   valgrind          scripts/valgrind.sh, run by the test command
 #   python3-venv      creating target/venv (ensurepip)
+#   calculix-ccx      the finite-element solver behind the skirt compliance (src/elastic)
 # then a Python virtual environment in target/venv with scripts/requirements.txt.
 # As root it installs everything missing in one apt-get call; otherwise it names every
 # missing package in one message and exits 1. Safe to rerun.
@@ -21,6 +22,7 @@ if ! command -v pkg-config >/dev/null 2>&1; then missing+=(pkg-config); fi
 if ! have_dejavu_fontconfig; then missing+=(libfontconfig1-dev fonts-dejavu-core); fi
 if ! command -v valgrind >/dev/null 2>&1; then missing+=(valgrind); fi
 if ! have_python_venv "$PY"; then missing+=(python3-venv); fi
+if ! command -v ccx >/dev/null 2>&1; then missing+=(calculix-ccx); fi
 if [ ${#missing[@]} -gt 0 ]; then
   # deduplicate, keep order
   mapfile -t missing < <(printf '%s\n' "${missing[@]}" | awk '!seen[$0]++')

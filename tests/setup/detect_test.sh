@@ -64,7 +64,7 @@ else failed=$((failed + 1)); echo "FAIL python without ensurepip was accepted"; 
 # setup.sh's dry run names every missing package in one line: folders with only
 # libclang-cpp, a PATH without valgrind, a Python without ensurepip.
 bin="$root/bin"; mkdir -p "$bin"
-for tool in bash awk cat dirname basename ls mktemp id pkg-config fc-list grep python3 cmp printf env; do
+for tool in bash awk cat dirname basename ls mktemp id pkg-config fc-list grep python3 cmp printf env ccx; do
   p=$(command -v "$tool") && ln -sf "$p" "$bin/$tool"
 done
 out=$(PATH="$bin" LIBCLANG_SEARCH_DIRS="$root/cpp-only $root/empty" PYTHON="$fake" SETUP_DRY_RUN=1 bash scripts/setup.sh 2>&1)
