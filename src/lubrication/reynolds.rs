@@ -14,23 +14,20 @@
 //!
 //! Cavitation is the obstacle problem min ½pᵀKp − bᵀp subject to p ≥ 0, i.e. the
 //! complementarity p ≥ 0, λ = Kp − b ≥ 0, p·λ = 0 (λ is the nodal flux residual). A
-//! cavitated node keeps its row and column in the sparsity pattern but gets identity
-//! coupling (off-diagonals zero, diagonal kept, right-hand side 0), so the AMD ordering
-//! and symbolic Cholesky factorisation are computed once; each active-set pass is one
-//! numeric refactorisation and one solve in preallocated memory.
+//! cavitated node keeps its row and column in the band but gets identity coupling
+//! (off-diagonals zero, diagonal kept, right-hand side 0).
+//!
+//! Linear algebra: every patch is a tensor grid whose interior unknowns are numbered
+//! in a fixed natural order with the shorter grid direction running fastest, so each
+//! patch's matrix is a band of half-bandwidth w = min(n_x, n_y) (interior nodes across
+//! the shorter direction + 1; 12 on the default 12 × 20 arc) and patches are decoupled
+//! blocks. Each block is factorised by a banded Cholesky LLᵀ (row-oriented, dense band
+//! storage, ≈ n w²/2 multiply-adds) in preallocated buffers: no ordering, no symbolic
+//! phase, no sorting and no allocation per solve. An active-set pass refactorises only
+//! the blocks whose cavitation set changed, from the first changed row on (rows above
+//! it do not depend on it), which gives the same factor bit for bit as a full one.
 
-use std::mem::MaybeUninit;
 use std::sync::Arc;
-
-use faer::dyn_stack::{MemStack, StackReq};
-use faer::linalg::cholesky::llt::factor::LltRegularization;
-use faer::mat::MatMut;
-use faer::sparse::linalg::cholesky::{
-    factorize_symbolic_cholesky, CholeskySymbolicParams, LltRef, SymbolicCholesky,
-    SymmetricOrdering,
-};
-use faer::sparse::{SparseColMatRef, SymbolicSparseColMat, SymbolicSparseColMatRef};
-use faer::{Conj, Par, Side};
 
 use super::mesh::{gauss_points, shape, shape_derivatives, Mesh, NO_DOF};
 use crate::skirt::SkirtError;
@@ -39,6 +36,9 @@ use crate::skirt::SkirtError;
 /// trajectory take 1–2; cold starts or large jumps up to ~15 on the default mesh and
 /// ~35 on a 4× refined one (see the ignored stress test).
 pub const MAX_ACTIVE_SET_PASSES: usize = 200;
+
+/// Blocks (patches) whose refactorisation state fits on the stack in a solve.
+const MAX_BLOCKS: usize = 8;
 
 /// Per-Gauss-point inputs of the assembly (length [`Mesh::gauss_count`] each).
 #[derive(Debug, Clone, PartialEq)]
@@ -101,9 +101,13 @@ impl PatchTables {
                 t.mass[g][a] = n[a] * wj;
                 t.dn_dy[g][a] = ay_a;
                 t.dn_dy_weighted[g][a] = ay_a * wj;
-                for b in 0..4 {
+                // Lower triangle computed, upper mirrored: exactly symmetric tables, so
+                // the lower band alone represents the element matrix.
+                for b in 0..=a {
                     let (ax_b, ay_b) = (d[b].0 * 2.0 / dx, d[b].1 * 2.0 / dy);
-                    t.stiffness[g][a][b] = (ax * ax_a * ax_b + ay * ay_a * ay_b) * wj;
+                    let s = (ax * ax_a * ax_b + ay * ay_a * ay_b) * wj;
+                    t.stiffness[g][a][b] = s;
+                    t.stiffness[g][b][a] = s;
                 }
             }
         }
@@ -120,35 +124,197 @@ pub struct SolveStats {
     pub cavitated: usize,
 }
 
-/// The FEM Reynolds system of one mesh: pattern, symbolic factorisation, workspaces and
-/// the warm-start cavitation set. Cloning is cheap for the shared parts (`Arc`) and
-/// copies the warm-start state.
+/// One decoupled band block (the unknowns of one patch).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct Block {
+    /// First internal unknown of the block.
+    start: usize,
+    /// Unknowns in the block.
+    len: usize,
+    /// Half-bandwidth w: entry (i, j) is in the band for 0 ≤ i − j ≤ w.
+    width: usize,
+    /// Offset of the block's first row in the band storage.
+    base: usize,
+}
+
+impl Block {
+    /// Slots per stored row (w + 1, the diagonal last).
+    fn stride(&self) -> usize {
+        self.width + 1
+    }
+
+    /// Storage index of lower entry (r, c), c ≤ r ≤ c + w, local row and column.
+    fn pos(&self, r: usize, c: usize) -> usize {
+        self.base + r * self.stride() + self.width - (r - c)
+    }
+}
+
+/// Σ a_k b_k over `a` (and the same length of `b`), in four interleaved partial sums (a
+/// fixed order, so results are reproducible; the lanes break the add latency chain).
+#[inline(always)]
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let n = a.len();
+    let b = &b[..n];
+    let mut acc = [0.0f64; 4];
+    let mut k = 0;
+    while k + 4 <= n {
+        acc[0] += a[k] * b[k];
+        acc[1] += a[k + 1] * b[k + 1];
+        acc[2] += a[k + 2] * b[k + 2];
+        acc[3] += a[k + 3] * b[k + 3];
+        k += 4;
+    }
+    while k < n {
+        acc[k & 3] += a[k] * b[k];
+        k += 1;
+    }
+    (acc[0] + acc[1]) + (acc[2] + acc[3])
+}
+
+/// Banded Cholesky LLᵀ of one block in place, right-looking (column by column: scale
+/// the column, then a symmetric rank-1 update of the w × w trailing triangle, done as
+/// contiguous row axpys, so there are no short dot-product chains). `l` holds the
+/// block's rows (stride w + 1, diagonal last; slot s of row r is column r − w + s,
+/// slots of columns before the block are zero). Rows `..from` must already hold the
+/// factor (they do not depend on the later rows); rows `from..` hold the matrix and
+/// are overwritten by the factor, bit for bit as in a full factorisation (the updates
+/// from columns `from − w..from` are replayed on them first, in the same order).
+/// `inv_diag` gets 1/L_rr; `col` is scratch of length ≥ w + 1. `false` if a pivot is
+/// not positive.
+fn band_cholesky(
+    l: &mut [f64],
+    inv_diag: &mut [f64],
+    width: usize,
+    from: usize,
+    col: &mut [f64],
+) -> bool {
+    let w = width;
+    let stride = w + 1;
+    let len = inv_diag.len();
+    let col = &mut col[..stride];
+    for c in from.saturating_sub(w)..len {
+        let m = w.min(len - 1 - c);
+        // First row below c that is (re)computed here.
+        let first = if c < from { from - c } else { 1 };
+        if c >= from {
+            let d = l[c * stride + w];
+            if !(d.is_finite() && d > 0.0) {
+                return false;
+            }
+            let d = d.sqrt();
+            l[c * stride + w] = d;
+            inv_diag[c] = 1.0 / d;
+        }
+        let inv = inv_diag[c];
+        // Column c below the diagonal: L(c + j, c) at row c + j, slot w − j.
+        let mut any = false;
+        for j in 1..=m {
+            let k = (c + j) * stride + w - j;
+            if j >= first {
+                l[k] *= inv;
+            }
+            col[j] = l[k];
+            any |= col[j] != 0.0;
+        }
+        if !any {
+            // Identity-coupled (cavitated) or decoupled column: nothing to update.
+            continue;
+        }
+        // Row c + i, columns c + 1..=c + i (slots w − i + 1..=w) −= L(c+i, c) L(c+j, c).
+        for i in first..=m {
+            let f = col[i];
+            if f == 0.0 {
+                continue;
+            }
+            let r0 = (c + i) * stride + w + 1 - i;
+            for (x, &y) in l[r0..r0 + i].iter_mut().zip(&col[1..=i]) {
+                *x -= f * y;
+            }
+        }
+    }
+    true
+}
+
+/// Solves L Lᵀ x = b in place for one block factor from [`band_cholesky`].
+fn band_solve(l: &[f64], inv_diag: &[f64], width: usize, x: &mut [f64]) {
+    let w = width;
+    let stride = w + 1;
+    let len = inv_diag.len();
+    // Forward: L y = b (row r pairs slots w − m.. with x[r − m..r]).
+    for r in 0..len {
+        let row = &l[r * stride..r * stride + w];
+        let m = w.min(r);
+        let s = dot(&row[w - m..], &x[r - m..r]);
+        x[r] = (x[r] - s) * inv_diag[r];
+    }
+    // Backward: Lᵀ x = y, column by column (row r of L is column r of Lᵀ).
+    for r in (0..len).rev() {
+        let row = &l[r * stride..r * stride + w];
+        let m = w.min(r);
+        let xr = x[r] * inv_diag[r];
+        x[r] = xr;
+        for (y, a) in x[r - m..r].iter_mut().zip(&row[w - m..]) {
+            *y -= a * xr;
+        }
+    }
+}
+
+/// λ = K p − b [m³/s] of one block, from the lower band of K and its mirror (the
+/// whole block at once; [`ReynoldsSystem::flux_residual`] is the same sum per node).
+fn band_residual(k: &[f64], width: usize, p: &[f64], b: &[f64], out: &mut [f64]) {
+    let w = width;
+    let stride = w + 1;
+    let len = p.len();
+    for (o, &bi) in out.iter_mut().zip(b) {
+        *o = -bi;
+    }
+    for r in 0..len {
+        let row = &k[r * stride..r * stride + stride];
+        let m = w.min(r);
+        // Lower part and diagonal of row r, then the mirrored upper part of column r.
+        out[r] += dot(&row[w - m..], &p[r - m..=r]);
+        let pr = p[r];
+        if pr != 0.0 {
+            for (o, a) in out[r - m..r].iter_mut().zip(&row[w - m..w]) {
+                *o += a * pr;
+            }
+        }
+    }
+}
+
+/// The FEM Reynolds system of one mesh: band layout, element scatter positions,
+/// workspaces and the warm-start cavitation set. Cloning is cheap for the shared parts
+/// (`Arc`) and copies the warm-start state.
 #[derive(Debug, Clone)]
 pub struct ReynoldsSystem {
     n: usize,
-    pattern: Arc<SymbolicSparseColMat<u32>>,
-    upper: Arc<SymbolicSparseColMat<u32>>,
-    upper_source: Arc<[u32]>,
-    full_to_upper: Arc<[u32]>,
+    blocks: Arc<[Block]>,
+    /// Block of each internal unknown.
+    unknown_block: Arc<[u32]>,
     mesh_to_internal: Arc<[u32]>,
-    transpose_pos: Arc<[u32]>,
     element_dofs: Arc<[[u32; 4]]>,
+    /// Band storage index of element entry (a, b) for the lower entries (row ≥ column
+    /// in internal numbering), [`NO_DOF`] otherwise.
     element_pos: Arc<[[u32; 16]]>,
     element_patch: Arc<[u32]>,
     tables: Arc<[PatchTables]>,
-    symbolic: Arc<SymbolicCholesky<u32>>,
-    k_full: Vec<f64>,
-    k_work: Vec<f64>,
-    l_values: Vec<f64>,
+    /// Assembled K, lower band (unmodified by cavitation).
+    k_band: Vec<f64>,
+    /// Cholesky factor of the cavitation-modified K, same layout.
+    l_band: Vec<f64>,
+    inv_diag: Vec<f64>,
+    /// Scratch column of the factorisation (largest w + 1).
+    column: Vec<f64>,
     b0: Vec<f64>,
     b_top: Vec<f64>,
     b_bottom: Vec<f64>,
     b: Vec<f64>,
     p: Vec<f64>,
     dp: Vec<f64>,
+    /// Flux residual λ = K p − b of the last pass (blocks with cavitated nodes only).
+    lambda: Vec<f64>,
     cavitated: Vec<bool>,
     next: Vec<bool>,
-    stack: Vec<MaybeUninit<u8>>,
 }
 
 fn solve_error(what: impl std::fmt::Display) -> SkirtError {
@@ -156,47 +322,54 @@ fn solve_error(what: impl std::fmt::Display) -> SkirtError {
 }
 
 impl ReynoldsSystem {
-    /// Builds pattern and symbolic factorisation for `mesh`; `ax`, `ay` scale the x and
-    /// y stiffness (1, 1 for the Reynolds equation; tests may decouple directions).
+    /// Builds the band layout for `mesh`; `ax`, `ay` scale the x and y stiffness (1, 1
+    /// for the Reynolds equation; tests may decouple directions).
     pub fn new(mesh: &Mesh, ax: f64, ay: f64) -> Result<Self, SkirtError> {
         let n = mesh.dof_count();
         if n == 0 {
             return Err(solve_error("mesh has no interior nodes"));
         }
-        // Natural numbering first, to compute the AMD fill-reducing ordering once.
-        let identity: Vec<u32> = (0..n as u32).collect();
-        let (col_ptr, row_idx) = Self::pattern_of(mesh, &identity);
-        let natural = SymbolicSparseColMatRef::new_checked(n, n, &col_ptr, None, &row_idx);
-        let amd = factorize_symbolic_cholesky(
-            natural,
-            Side::Upper,
-            SymmetricOrdering::Amd,
-            CholeskySymbolicParams::default(),
-        )
-        .map_err(solve_error)?;
-        // Renumber the unknowns in AMD order (internal index = inverse permutation), so
-        // the per-call factorisation runs with the identity ordering: no permutation
-        // copy of the matrix on every call.
-        let mesh_to_internal: Vec<u32> = match amd.perm() {
-            Some(perm) => perm.arrays().1.to_vec(),
-            None => identity,
-        };
-        let (col_ptr, row_idx) = Self::pattern_of(mesh, &mesh_to_internal);
-        let find = |row: u32, col: u32| -> u32 {
-            let (s, e) = (
-                col_ptr[col as usize] as usize,
-                col_ptr[col as usize + 1] as usize,
-            );
-            match row_idx[s..e].binary_search(&row) {
-                Ok(k) => (s + k) as u32,
-                Err(_) => NO_DOF,
+        // Natural numbering per patch, shorter direction fastest.
+        let mut mesh_to_internal = vec![NO_DOF; n];
+        let mut unknown_block = vec![0u32; n];
+        let mut blocks = Vec::with_capacity(mesh.patches.len());
+        let (mut start, mut base) = (0usize, 0usize);
+        for (pi, patch) in mesh.patches.iter().enumerate() {
+            let (ni, nj) = (patch.nx.saturating_sub(1), patch.ny.saturating_sub(1));
+            let len = ni * nj;
+            if len == 0 {
+                continue;
             }
-        };
-        let mut transpose_pos = vec![0u32; row_idx.len()];
-        for j in 0..n {
-            for k in col_ptr[j] as usize..col_ptr[j + 1] as usize {
-                transpose_pos[k] = find(j as u32, row_idx[k]);
+            let i_fast = ni <= nj;
+            let width = ni.min(nj) + 1;
+            for j in 1..patch.ny {
+                for i in 1..patch.nx {
+                    let node = patch.first_node + j * (patch.nx + 1) + i;
+                    let d = mesh.node_dof[node];
+                    if d == NO_DOF || mesh.node_patch[node] as usize != pi {
+                        return Err(solve_error("mesh patch is not a tensor grid"));
+                    }
+                    let local = if i_fast {
+                        (j - 1) * ni + (i - 1)
+                    } else {
+                        (i - 1) * nj + (j - 1)
+                    };
+                    mesh_to_internal[d as usize] = (start + local) as u32;
+                    unknown_block[start + local] = blocks.len() as u32;
+                }
             }
+            blocks.push(Block {
+                start,
+                len,
+                width,
+                base,
+            });
+            start += len;
+            base += len * (width + 1);
+        }
+        let width_max = blocks.iter().map(|b| b.width).max().unwrap_or(0);
+        if start != n || mesh_to_internal.contains(&NO_DOF) {
+            return Err(solve_error("mesh unknowns do not match its patches"));
         }
         let mut element_dofs = Vec::with_capacity(mesh.elements.len());
         let mut element_pos = Vec::with_capacity(mesh.elements.len());
@@ -209,10 +382,17 @@ impl ReynoldsSystem {
             let mut pos = [NO_DOF; 16];
             for a in 0..4 {
                 for b in 0..4 {
-                    if dofs[a] != NO_DOF && dofs[b] != NO_DOF {
-                        // Entry (row a, column b).
-                        pos[a * 4 + b] = find(dofs[a], dofs[b]);
+                    let (ra, rb) = (dofs[a], dofs[b]);
+                    if ra == NO_DOF || rb == NO_DOF || ra < rb {
+                        continue;
                     }
+                    let (ra, rb) = (ra as usize, rb as usize);
+                    let blk = &blocks[unknown_block[ra] as usize];
+                    if unknown_block[rb] != unknown_block[ra] || ra - rb > blk.width {
+                        return Err(solve_error("element couples unknowns outside the band"));
+                    }
+                    // Entry (row a, column b).
+                    pos[a * 4 + b] = blk.pos(ra - blk.start, rb - blk.start) as u32;
                 }
             }
             element_dofs.push(dofs);
@@ -224,94 +404,29 @@ impl ReynoldsSystem {
             .iter()
             .map(|p| PatchTables::new(p.dx_m, p.dy_m, ax, ay))
             .collect();
-        // Upper triangle (row ≤ column) for faer, which reads the stored entries as
-        // they are when no ordering permutation is applied.
-        let mut upper_col_ptr = Vec::with_capacity(n + 1);
-        let mut upper_row_idx = Vec::new();
-        let mut upper_source = Vec::new();
-        let mut full_to_upper = vec![NO_DOF; row_idx.len()];
-        upper_col_ptr.push(0u32);
-        for j in 0..n {
-            for k in col_ptr[j] as usize..col_ptr[j + 1] as usize {
-                if row_idx[k] as usize <= j {
-                    full_to_upper[k] = upper_row_idx.len() as u32;
-                    upper_row_idx.push(row_idx[k]);
-                    upper_source.push(k as u32);
-                }
-            }
-            upper_col_ptr.push(upper_row_idx.len() as u32);
-        }
-        let upper = SymbolicSparseColMat::new_checked(n, n, upper_col_ptr, None, upper_row_idx);
-        let pattern = SymbolicSparseColMat::new_checked(n, n, col_ptr, None, row_idx);
-        let symbolic = factorize_symbolic_cholesky(
-            upper.as_ref(),
-            Side::Upper,
-            SymmetricOrdering::Identity,
-            CholeskySymbolicParams::default(),
-        )
-        .map_err(solve_error)?;
-        let req = StackReq::any_of(&[
-            symbolic.factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default()),
-            symbolic.solve_in_place_scratch::<f64>(2, Par::Seq),
-        ]);
-        let stack = vec![MaybeUninit::<u8>::uninit(); req.unaligned_bytes_required()];
-        let nnz = pattern.row_idx().len();
         Ok(Self {
             n,
-            k_work: vec![0.0; upper_source.len()],
-            upper: Arc::new(upper),
-            upper_source: upper_source.into(),
-            full_to_upper: full_to_upper.into(),
-            l_values: vec![0.0; symbolic.len_val()],
-            pattern: Arc::new(pattern),
+            blocks: blocks.into(),
+            unknown_block: unknown_block.into(),
             mesh_to_internal: mesh_to_internal.into(),
-            transpose_pos: transpose_pos.into(),
             element_dofs: element_dofs.into(),
             element_pos: element_pos.into(),
             element_patch: element_patch.into(),
             tables: tables.into(),
-            symbolic: Arc::new(symbolic),
-            k_full: vec![0.0; nnz],
+            k_band: vec![0.0; base],
+            l_band: vec![0.0; base],
+            inv_diag: vec![0.0; n],
+            column: vec![0.0; width_max + 1],
             b0: vec![0.0; n],
             b_top: vec![0.0; n],
             b_bottom: vec![0.0; n],
             b: vec![0.0; n],
             p: vec![0.0; n],
             dp: vec![0.0; 2 * n],
+            lambda: vec![0.0; n],
             cavitated: vec![false; n],
             next: vec![false; n],
-            stack,
         })
-    }
-
-    /// Full symmetric pattern (sorted CSC) with unknowns renumbered by `map`.
-    fn pattern_of(mesh: &Mesh, map: &[u32]) -> (Vec<u32>, Vec<u32>) {
-        let n = map.len();
-        let mut cols: Vec<Vec<u32>> = vec![Vec::new(); n];
-        for el in &mesh.elements {
-            for &na in &el.nodes {
-                let da = mesh.node_dof[na as usize];
-                if da == NO_DOF {
-                    continue;
-                }
-                for &nb in &el.nodes {
-                    let db = mesh.node_dof[nb as usize];
-                    if db != NO_DOF {
-                        cols[map[da as usize] as usize].push(map[db as usize]);
-                    }
-                }
-            }
-        }
-        let mut col_ptr = Vec::with_capacity(n + 1);
-        let mut row_idx = Vec::new();
-        col_ptr.push(0u32);
-        for c in cols.iter_mut() {
-            c.sort_unstable();
-            c.dedup();
-            row_idx.extend_from_slice(c);
-            col_ptr.push(row_idx.len() as u32);
-        }
-        (col_ptr, row_idx)
     }
 
     /// Internal unknown index (the order of [`Self::pressure`]) of mesh unknown `dof`
@@ -342,7 +457,7 @@ impl ReynoldsSystem {
 
     /// Assembles K (values only) and the three right-hand sides from Gauss-point inputs.
     pub fn assemble(&mut self, g: &GaussInputs) {
-        self.k_full.fill(0.0);
+        self.k_band.fill(0.0);
         self.b0.fill(0.0);
         self.b_top.fill(0.0);
         self.b_bottom.fill(0.0);
@@ -366,7 +481,8 @@ impl ReynoldsSystem {
                     be[a] += -f * m + fl * t.dn_dy_weighted[q][a];
                     bt[a] -= st * m;
                     bb[a] -= sb * m;
-                    for b in 0..4 {
+                    // Lower triangle only (the tables are exactly symmetric).
+                    for b in 0..=a {
                         ke[a * 4 + b] += c * t.stiffness[q][a][b];
                     }
                 }
@@ -385,7 +501,10 @@ impl ReynoldsSystem {
                 for b in 0..4 {
                     let k = pos[a * 4 + b];
                     if k != NO_DOF {
-                        self.k_full[k as usize] += ke[a * 4 + b];
+                        // Lower entry in internal numbering; (a, b) may be the upper
+                        // one of the element's local pair, whose value is the mirror.
+                        let v = if b <= a { ke[a * 4 + b] } else { ke[b * 4 + a] };
+                        self.k_band[k as usize] += v;
                     }
                 }
             }
@@ -407,24 +526,52 @@ impl ReynoldsSystem {
         }
         let lambda_tol = 1e-11 * b_scale;
         let mut passes = 0;
+        // First row of each block whose factor must be recomputed (len = up to date).
+        let mut from = [0usize; MAX_BLOCKS];
+        let nb = self.blocks.len();
+        let mut from_vec;
+        let from: &mut [usize] = if nb <= MAX_BLOCKS {
+            &mut from[..nb]
+        } else {
+            from_vec = vec![0usize; nb];
+            &mut from_vec
+        };
         loop {
             passes += 1;
-            self.factorize_and_solve()?;
+            self.factorize_and_solve(from)?;
             let p_scale = self.p.iter().fold(0.0f64, |m, v| m.max(v.abs()));
             if !p_scale.is_finite() {
                 return Err(SkirtError::NonFiniteResult);
             }
             let p_tol = 1e-11 * p_scale;
             let mut changed = false;
-            for i in 0..n {
-                let next = if self.cavitated[i] {
-                    // Stay cavitated unless releasing the node lowers the energy (λ < 0).
-                    self.flux_residual(i) >= -lambda_tol
-                } else {
-                    self.p[i] < -p_tol
-                };
-                self.next[i] = next;
-                changed |= next != self.cavitated[i];
+            for (bi, blk) in self.blocks.iter().enumerate() {
+                from[bi] = blk.len;
+                let rows = blk.start..blk.start + blk.len;
+                if self.cavitated[rows.clone()].contains(&true) {
+                    let k = &self.k_band[blk.base..blk.base + blk.len * blk.stride()];
+                    band_residual(
+                        k,
+                        blk.width,
+                        &self.p[rows.clone()],
+                        &self.b[rows.clone()],
+                        &mut self.lambda[rows],
+                    );
+                }
+                for r in 0..blk.len {
+                    let i = blk.start + r;
+                    let next = if self.cavitated[i] {
+                        // Stay cavitated unless releasing the node lowers the energy (λ < 0).
+                        self.lambda[i] >= -lambda_tol
+                    } else {
+                        self.p[i] < -p_tol
+                    };
+                    self.next[i] = next;
+                    if next != self.cavitated[i] {
+                        changed = true;
+                        from[bi] = from[bi].min(r);
+                    }
+                }
             }
             if !changed {
                 break;
@@ -434,73 +581,96 @@ impl ReynoldsSystem {
             }
             std::mem::swap(&mut self.cavitated, &mut self.next);
         }
-        self.solve_rate_derivatives()?;
+        self.solve_rate_derivatives();
         let cavitated = self.cavitated.iter().filter(|&&c| c).count();
         Ok(SolveStats { passes, cavitated })
     }
 
     /// λ_i = (K p − b)_i with the unmodified K (nodal flux residual).
     pub fn flux_residual(&self, i: usize) -> f64 {
+        let blk = &self.blocks[self.unknown_block[i] as usize];
+        let r = i - blk.start;
+        let w = blk.width;
+        let lo = r.saturating_sub(w);
+        let hi = (r + w).min(blk.len - 1);
+        let p = &self.p[blk.start..blk.start + blk.len];
         let mut s = -self.b[i];
-        let (col_ptr, row_idx) = (self.pattern.col_ptr(), self.pattern.row_idx());
-        for k in col_ptr[i] as usize..col_ptr[i + 1] as usize {
-            s += self.k_full[k] * self.p[row_idx[k] as usize];
+        for c in lo..=r {
+            s += self.k_band[blk.pos(r, c)] * p[c];
+        }
+        for j in r + 1..=hi {
+            s += self.k_band[blk.pos(j, r)] * p[j];
         }
         s
     }
 
-    fn factorize_and_solve(&mut self) -> Result<(), SkirtError> {
-        for (w, &src) in self.k_work.iter_mut().zip(self.upper_source.iter()) {
-            *w = self.k_full[src as usize];
-        }
-        let (col_ptr, row_idx) = (self.pattern.col_ptr(), self.pattern.row_idx());
-        for j in 0..self.n {
-            if self.cavitated[j] {
-                for k in col_ptr[j] as usize..col_ptr[j + 1] as usize {
-                    if row_idx[k] as usize != j {
-                        for full in [k, self.transpose_pos[k] as usize] {
-                            let u = self.full_to_upper[full];
-                            if u != NO_DOF {
-                                self.k_work[u as usize] = 0.0;
-                            }
-                        }
+    /// Refactorises the blocks from their row `from[b]` on (the cavitation-modified
+    /// K: cavitated rows and columns become identity coupling) and solves for p in the
+    /// blocks that changed; `from[b] = len` leaves block b (factor and p) as it is.
+    fn factorize_and_solve(&mut self, from: &[usize]) -> Result<(), SkirtError> {
+        for (bi, blk) in self.blocks.iter().enumerate() {
+            let r0 = from[bi];
+            if r0 >= blk.len {
+                continue;
+            }
+            let w = blk.width;
+            let stride = w + 1;
+            let cav = &self.cavitated[blk.start..blk.start + blk.len];
+            let rows = blk.base..blk.base + blk.len * stride;
+            let (k, l) = (&self.k_band[rows.clone()], &mut self.l_band[rows]);
+            for r in r0..blk.len {
+                let (src, dst) = (&k[r * stride..][..stride], &mut l[r * stride..][..stride]);
+                if cav[r] {
+                    dst.fill(0.0);
+                    dst[w] = src[w];
+                } else {
+                    let lo = r.saturating_sub(w);
+                    dst[..w + lo - r].fill(0.0);
+                    for c in lo..r {
+                        let s = w + c - r;
+                        dst[s] = if cav[c] { 0.0 } else { src[s] };
                     }
+                    dst[w] = src[w];
                 }
-                self.p[j] = 0.0;
-            } else {
-                self.p[j] = self.b[j];
+            }
+            let inv = &mut self.inv_diag[blk.start..blk.start + blk.len];
+            if !band_cholesky(l, inv, w, r0, &mut self.column) {
+                return Err(solve_error("Reynolds matrix is not positive definite"));
+            }
+            let p = &mut self.p[blk.start..blk.start + blk.len];
+            let b = &self.b[blk.start..blk.start + blk.len];
+            let mut nonzero = false;
+            for ((pi, &bi), &c) in p.iter_mut().zip(b).zip(cav) {
+                *pi = if c { 0.0 } else { bi };
+                nonzero |= *pi != 0.0;
+            }
+            // A zero right-hand side (a wholly cavitated arc) has the zero solution.
+            if nonzero {
+                band_solve(l, inv, w, p);
             }
         }
-        let symbolic = &*self.symbolic;
-        let a = SparseColMatRef::new((*self.upper).as_ref(), &self.k_work);
-        let stack = MemStack::new(&mut self.stack);
-        let llt = symbolic
-            .factorize_numeric_llt(
-                &mut self.l_values,
-                a,
-                Side::Upper,
-                LltRegularization::default(),
-                Par::Seq,
-                stack,
-                Default::default(),
-            )
-            .map_err(solve_error)?;
-        let rhs = MatMut::from_column_major_slice_mut(&mut self.p, self.n, 1);
-        llt.solve_in_place_with_conj(Conj::No, rhs, Par::Seq, MemStack::new(&mut self.stack));
         Ok(())
     }
 
-    fn solve_rate_derivatives(&mut self) -> Result<(), SkirtError> {
+    fn solve_rate_derivatives(&mut self) {
         let n = self.n;
         for i in 0..n {
             let free = !self.cavitated[i];
             self.dp[i] = if free { self.b_top[i] } else { 0.0 };
             self.dp[n + i] = if free { self.b_bottom[i] } else { 0.0 };
         }
-        let llt = LltRef::<u32, f64>::new(&self.symbolic, &self.l_values);
-        let rhs = MatMut::from_column_major_slice_mut(&mut self.dp, n, 2);
-        llt.solve_in_place_with_conj(Conj::No, rhs, Par::Seq, MemStack::new(&mut self.stack));
-        Ok(())
+        let (top, bottom) = self.dp.split_at_mut(n);
+        for blk in self.blocks.iter() {
+            let rows = blk.start..blk.start + blk.len;
+            let l = &self.l_band[blk.base..blk.base + blk.len * blk.stride()];
+            let inv = &self.inv_diag[rows.clone()];
+            for x in [&mut top[rows.clone()], &mut bottom[rows.clone()]] {
+                // A zero right-hand side (a wholly cavitated arc) has the zero solution.
+                if x.iter().any(|&v| v != 0.0) {
+                    band_solve(l, inv, blk.width, x);
+                }
+            }
+        }
     }
 
     /// Pressure at the unknowns [Pa].
