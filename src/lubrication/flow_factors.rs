@@ -88,12 +88,23 @@ pub fn shear_stress_factor(h_ratio: f64) -> f64 {
         } else {
             PHI_F_TERMS
         };
-        let mut acc = 0.0;
-        for &c in PHI_F_SERIES[..terms].iter().rev() {
-            acc = acc * w + c;
-        }
-        acc
+        series_in_w(&PHI_F_SERIES[..terms], w)
     }
+}
+
+/// Σ c_k w^k by two interleaved Horner chains in w² (even and odd powers), which
+/// halves the dependent multiply-add chain of plain Horner; the same rounding-level
+/// result (a fixed order, so reproducible).
+#[inline]
+fn series_in_w(c: &[f64], w: f64) -> f64 {
+    let w2 = w * w;
+    let (mut even, mut odd) = (0.0, 0.0);
+    let top = c.len().div_ceil(2);
+    for j in (0..top).rev() {
+        even = even * w2 + c[2 * j];
+        odd = odd * w2 + c.get(2 * j + 1).copied().unwrap_or(0.0);
+    }
+    even + w * odd
 }
 
 /// Number of terms of the large-H series of φf.
@@ -123,13 +134,20 @@ const fn phi_f_series() -> [f64; PHI_F_TERMS] {
 /// fit(7)·exp(−(H − 7)), which tends to 0 as the surfaces separate (an assumption).
 pub fn shear_stress_fit(h_ratio: f64) -> f64 {
     let h = h_ratio.max(H_FLOOR);
-    let fit = |h: f64| 11.1 * h.powf(2.31) * (-2.38 * h + 0.11 * h * h).exp();
     if h <= 7.0 {
-        fit(h)
+        shear_stress_fit_raw(h)
     } else {
-        fit(7.0) * (-(h - 7.0)).exp()
+        SHEAR_STRESS_FIT_AT_7 * (-(h - 7.0)).exp()
     }
 }
+
+/// The fit 11.1 H^2.31 exp(−2.38 H + 0.11 H²) itself.
+fn shear_stress_fit_raw(h: f64) -> f64 {
+    11.1 * h.powf(2.31) * (-2.38 * h + 0.11 * h * h).exp()
+}
+
+/// `shear_stress_fit_raw(7.0)`, precomputed (checked by a test).
+const SHEAR_STRESS_FIT_AT_7: f64 = 0.012_676_537_344_360_903;
 
 /// Pressure-gradient shear-stress factor φfp = 1 − 1.40 exp(−0.66 H), H clamped at
 /// [`H_FLOOR`].
@@ -239,6 +257,12 @@ mod tests {
         // Clamped below H = 0.5.
         assert_eq!(contact_factor(0.1), contact_factor(0.5));
         assert_eq!(pressure_flow_factor(-3.0), pressure_flow_factor(0.5));
+    }
+
+    #[test]
+    fn precomputed_fit_at_7_matches_the_fit() {
+        let v = shear_stress_fit_raw(7.0);
+        assert!((SHEAR_STRESS_FIT_AT_7 - v).abs() <= 1e-15 * v, "{v:?}");
     }
 
     #[test]
