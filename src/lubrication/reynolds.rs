@@ -73,6 +73,8 @@ impl GaussInputs {
 pub struct PatchTables {
     /// [g][a][b]: (ax ∂N_a/∂x ∂N_b/∂x + ay ∂N_a/∂y ∂N_b/∂y) w |J| at Gauss point g.
     pub stiffness: [[[f64; 4]; 4]; 4],
+    /// [g][k]: the lower triangle of `stiffness[g]`, k = a (a + 1)/2 + b for b ≤ a.
+    pub stiffness_lower: [[f64; 10]; 4],
     /// [g][a]: N_a w |J|.
     pub mass: [[f64; 4]; 4],
     /// [g][a]: ∂N_a/∂y w |J|.
@@ -87,6 +89,7 @@ impl PatchTables {
     fn new(dx: f64, dy: f64, ax: f64, ay: f64) -> Self {
         let mut t = PatchTables {
             stiffness: [[[0.0; 4]; 4]; 4],
+            stiffness_lower: [[0.0; 10]; 4],
             mass: [[0.0; 4]; 4],
             dn_dy_weighted: [[0.0; 4]; 4],
             dn_dy: [[0.0; 4]; 4],
@@ -108,6 +111,7 @@ impl PatchTables {
                     let s = (ax * ax_a * ax_b + ay * ay_a * ay_b) * wj;
                     t.stiffness[g][a][b] = s;
                     t.stiffness[g][b][a] = s;
+                    t.stiffness_lower[g][a * (a + 1) / 2 + b] = s;
                 }
             }
         }
@@ -179,14 +183,16 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
 /// factor (they do not depend on the later rows); rows `from..` hold the matrix and
 /// are overwritten by the factor, bit for bit as in a full factorisation (the updates
 /// from columns `from − w..from` are replayed on them first, in the same order).
-/// `inv_diag` gets 1/L_rr; `col` is scratch of length ≥ w + 1. `false` if a pivot is
-/// not positive.
+/// `inv_diag` gets 1/L_rr; `col` is scratch of length ≥ w + 1. Rows flagged in
+/// `identity` have zero off-diagonals in the matrix, so their column of L is exactly
+/// zero and is skipped. `false` if a pivot is not positive.
 fn band_cholesky(
     l: &mut [f64],
     inv_diag: &mut [f64],
     width: usize,
     from: usize,
     col: &mut [f64],
+    identity: &[bool],
 ) -> bool {
     let w = width;
     let stride = w + 1;
@@ -205,20 +211,20 @@ fn band_cholesky(
             l[c * stride + w] = d;
             inv_diag[c] = 1.0 / d;
         }
+        if identity[c] {
+            // Identity-coupled (cavitated) row: its column of L is zero.
+            continue;
+        }
         let inv = inv_diag[c];
         // Column c below the diagonal: L(c + j, c) at row c + j, slot w − j.
-        let mut any = false;
-        for j in 1..=m {
-            let k = (c + j) * stride + w - j;
-            if j >= first {
-                l[k] *= inv;
-            }
-            col[j] = l[k];
-            any |= col[j] != 0.0;
+        for j in 1..first.min(m + 1) {
+            col[j] = l[(c + j) * stride + w - j];
         }
-        if !any {
-            // Identity-coupled (cavitated) or decoupled column: nothing to update.
-            continue;
+        for j in first..=m {
+            let k = (c + j) * stride + w - j;
+            let v = l[k] * inv;
+            l[k] = v;
+            col[j] = v;
         }
         // Row c + i, columns c + 1..=c + i (slots w − i + 1..=w) −= L(c+i, c) L(c+j, c).
         for i in first..=m {
@@ -293,9 +299,9 @@ pub struct ReynoldsSystem {
     unknown_block: Arc<[u32]>,
     mesh_to_internal: Arc<[u32]>,
     element_dofs: Arc<[[u32; 4]]>,
-    /// Band storage index of element entry (a, b) for the lower entries (row ≥ column
-    /// in internal numbering), [`NO_DOF`] otherwise.
-    element_pos: Arc<[[u32; 16]]>,
+    /// Band storage index of the element's local pair k = a (a + 1)/2 + b (b ≤ a),
+    /// i.e. of the lower of K's entries (r_a, r_b), (r_b, r_a); [`NO_DOF`] on edges.
+    element_pos: Arc<[[u32; 10]]>,
     element_patch: Arc<[u32]>,
     tables: Arc<[PatchTables]>,
     /// Assembled K, lower band (unmodified by cavitation).
@@ -379,20 +385,19 @@ impl ReynoldsSystem {
                 NO_DOF => NO_DOF,
                 d => mesh_to_internal[d as usize],
             });
-            let mut pos = [NO_DOF; 16];
+            let mut pos = [NO_DOF; 10];
             for a in 0..4 {
-                for b in 0..4 {
+                for b in 0..=a {
                     let (ra, rb) = (dofs[a], dofs[b]);
-                    if ra == NO_DOF || rb == NO_DOF || ra < rb {
+                    if ra == NO_DOF || rb == NO_DOF {
                         continue;
                     }
-                    let (ra, rb) = (ra as usize, rb as usize);
+                    let (ra, rb) = (ra.max(rb) as usize, ra.min(rb) as usize);
                     let blk = &blocks[unknown_block[ra] as usize];
                     if unknown_block[rb] != unknown_block[ra] || ra - rb > blk.width {
                         return Err(solve_error("element couples unknowns outside the band"));
                     }
-                    // Entry (row a, column b).
-                    pos[a * 4 + b] = blk.pos(ra - blk.start, rb - blk.start) as u32;
+                    pos[a * (a + 1) / 2 + b] = blk.pos(ra - blk.start, rb - blk.start) as u32;
                 }
             }
             element_dofs.push(dofs);
@@ -463,49 +468,44 @@ impl ReynoldsSystem {
         self.b_bottom.fill(0.0);
         for e in 0..self.element_dofs.len() {
             let t = &self.tables[self.element_patch[e] as usize];
-            let mut ke = [0.0f64; 16];
+            let gq = 4 * e..4 * e + 4;
+            let (cq, fq, flq, stq, sbq) = (
+                &g.coefficient[gq.clone()],
+                &g.source[gq.clone()],
+                &g.flux[gq.clone()],
+                &g.squeeze_top[gq.clone()],
+                &g.squeeze_bottom[gq],
+            );
+            let mut ke = [0.0f64; 10];
             let mut be = [0.0f64; 4];
             let mut bt = [0.0f64; 4];
             let mut bb = [0.0f64; 4];
             for q in 0..4 {
-                let i = 4 * e + q;
-                let c = g.coefficient[i];
-                let (f, fl, st, sb) = (
-                    g.source[i],
-                    g.flux[i],
-                    g.squeeze_top[i],
-                    g.squeeze_bottom[i],
-                );
+                let (c, f, fl, st, sb) = (cq[q], fq[q], flq[q], stq[q], sbq[q]);
                 for a in 0..4 {
                     let m = t.mass[q][a];
                     be[a] += -f * m + fl * t.dn_dy_weighted[q][a];
                     bt[a] -= st * m;
                     bb[a] -= sb * m;
-                    // Lower triangle only (the tables are exactly symmetric).
-                    for b in 0..=a {
-                        ke[a * 4 + b] += c * t.stiffness[q][a][b];
-                    }
+                }
+                // Lower triangle only (the tables are exactly symmetric).
+                for (k, s) in ke.iter_mut().zip(&t.stiffness_lower[q]) {
+                    *k += c * s;
                 }
             }
             let dofs = &self.element_dofs[e];
-            let pos = &self.element_pos[e];
             for a in 0..4 {
                 let da = dofs[a];
-                if da == NO_DOF {
-                    continue;
+                if da != NO_DOF {
+                    let da = da as usize;
+                    self.b0[da] += be[a];
+                    self.b_top[da] += bt[a];
+                    self.b_bottom[da] += bb[a];
                 }
-                let da = da as usize;
-                self.b0[da] += be[a];
-                self.b_top[da] += bt[a];
-                self.b_bottom[da] += bb[a];
-                for b in 0..4 {
-                    let k = pos[a * 4 + b];
-                    if k != NO_DOF {
-                        // Lower entry in internal numbering; (a, b) may be the upper
-                        // one of the element's local pair, whose value is the mirror.
-                        let v = if b <= a { ke[a * 4 + b] } else { ke[b * 4 + a] };
-                        self.k_band[k as usize] += v;
-                    }
+            }
+            for (&k, &v) in self.element_pos[e].iter().zip(&ke) {
+                if k != NO_DOF {
+                    self.k_band[k as usize] += v;
                 }
             }
         }
@@ -634,7 +634,7 @@ impl ReynoldsSystem {
                 }
             }
             let inv = &mut self.inv_diag[blk.start..blk.start + blk.len];
-            if !band_cholesky(l, inv, w, r0, &mut self.column) {
+            if !band_cholesky(l, inv, w, r0, &mut self.column, cav) {
                 return Err(solve_error("Reynolds matrix is not positive definite"));
             }
             let p = &mut self.p[blk.start..blk.start + blk.len];
