@@ -81,28 +81,29 @@ pub fn shear_stress_factor(h_ratio: f64) -> f64 {
         // Horner on the precomputed series, truncated where w^terms < 1e-18 (w ≤ 1/9,
         // so at most 24 terms: (1/9)^24 ≈ 1e-23).
         let w = 1.0 / (z * z);
-        let terms = if w < 2.5e-3 {
-            7
+        if w < 2.5e-3 {
+            series_in_w::<7>(w)
         } else if w < 1.0 / 81.0 {
-            11
+            series_in_w::<11>(w)
         } else {
-            PHI_F_TERMS
-        };
-        series_in_w(&PHI_F_SERIES[..terms], w)
+            series_in_w::<PHI_F_TERMS>(w)
+        }
     }
 }
 
-/// Σ c_k w^k by two interleaved Horner chains in w² (even and odd powers), which
-/// halves the dependent multiply-add chain of plain Horner; the same rounding-level
-/// result (a fixed order, so reproducible).
+/// Σ c_k w^k over the first `N` terms of [`PHI_F_SERIES`], by two interleaved Horner
+/// chains in w² (even and odd powers), which halves the dependent multiply-add chain of
+/// plain Horner (a fixed order, so reproducible; rounding-level equal to Horner).
 #[inline]
-fn series_in_w(c: &[f64], w: f64) -> f64 {
+fn series_in_w<const N: usize>(w: f64) -> f64 {
+    let c = &PHI_F_SERIES[..N];
     let w2 = w * w;
     let (mut even, mut odd) = (0.0, 0.0);
-    let top = c.len().div_ceil(2);
-    for j in (0..top).rev() {
+    for j in (0..N.div_ceil(2)).rev() {
         even = even * w2 + c[2 * j];
-        odd = odd * w2 + c.get(2 * j + 1).copied().unwrap_or(0.0);
+        if 2 * j + 1 < N {
+            odd = odd * w2 + c[2 * j + 1];
+        }
     }
     even + w * odd
 }

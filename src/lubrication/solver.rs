@@ -348,24 +348,43 @@ impl FilmSolver {
         let sliding = u / u.hypot(SLIDING_SIGN_VELOCITY_M_S);
         let ap = self.pin_height_m;
         let mut out = PressureFreeLoad::default();
-        for i in 0..g.y_m.len() {
-            let (cos_a, y) = (g.cos_alpha[i], g.y_m[i]);
+        // Equal-length views, so the indexing below needs no bounds checks.
+        let n = g.y_m.len();
+        let (cos_alpha, y_m, profile_m) = (&g.cos_alpha[..n], &g.y_m[..n], &g.profile_m[..n]);
+        let (profile_slope, lever, weight) = (
+            &g.profile_slope[..n],
+            &g.friction_lever_m[..n],
+            &g.weight_m2[..n],
+        );
+        let inputs = &mut self.inputs;
+        let (coefficient, source, flux) = (
+            &mut inputs.coefficient[..n],
+            &mut inputs.source[..n],
+            &mut inputs.flux[..n],
+        );
+        let (squeeze_top, squeeze_bottom, poiseuille) = (
+            &mut inputs.squeeze_top[..n],
+            &mut inputs.squeeze_bottom[..n],
+            &mut self.poiseuille_weight[..n],
+        );
+        for i in 0..n {
+            let (cos_a, y) = (cos_alpha[i], y_m[i]);
             let e = k.e_top_m + de_dy * y;
-            let h = c + g.profile_m[i] - e * cos_a;
+            let h = c + profile_m[i] - e * cos_a;
             let ff = FlowFactors::at(h / sigma, self.vr_diff);
             let (hr, dh_dy, sq) = if h > h_floor {
-                (h, g.profile_slope[i] - de_dy * cos_a, -cos_a)
+                (h, profile_slope[i] - de_dy * cos_a, -cos_a)
             } else {
                 (h_floor, 0.0, 0.0)
             };
             let frac = y / l;
-            self.inputs.coefficient[i] = ff.phi_x * hr * hr * hr * inv_12mu;
-            self.inputs.source[i] = 0.5 * u * ff.phi_c * dh_dy;
-            self.inputs.flux[i] = -0.5 * u * sigma * ff.phi_s;
-            self.inputs.squeeze_top[i] = ff.phi_c * sq * (1.0 - frac);
-            self.inputs.squeeze_bottom[i] = ff.phi_c * sq * frac;
-            let w = g.weight_m2[i];
-            self.poiseuille_weight[i] = ff.phi_fp * 0.5 * hr * w;
+            coefficient[i] = ff.phi_x * hr * hr * hr * inv_12mu;
+            source[i] = 0.5 * u * ff.phi_c * dh_dy;
+            flux[i] = -0.5 * u * sigma * ff.phi_s;
+            squeeze_top[i] = ff.phi_c * sq * (1.0 - frac);
+            squeeze_bottom[i] = ff.phi_c * sq * frac;
+            let w = weight[i];
+            poiseuille[i] = ff.phi_fp * 0.5 * hr * w;
             // Asperity normal force and moment (force balance in `forces`).
             let pc = self.contact.pressure_pa(h, sigma) * w;
             let dfx = -pc * cos_a;
@@ -376,7 +395,7 @@ impl FilmSolver {
             let dfy_c = -self.boundary_friction * sliding * pc;
             out.friction_viscous_n += dfy_v;
             out.friction_contact_n += dfy_c;
-            out.moment_nm += g.friction_lever_m[i] * (dfy_v + dfy_c);
+            out.moment_nm += lever[i] * (dfy_v + dfy_c);
         }
         out
     }
