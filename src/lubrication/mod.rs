@@ -29,6 +29,7 @@ pub mod flow_factors;
 pub mod forces;
 pub mod mesh;
 pub mod reynolds;
+mod reynolds_sparse;
 pub mod solver;
 
 pub use solver::{FilmNode, FilmSolver, FilmStateError};

@@ -26,10 +26,15 @@
 //! phase, no sorting and no allocation per solve. An active-set pass refactorises only
 //! the blocks whose cavitation set changed, from the first changed row on (rows above
 //! it do not depend on it), which gives the same factor bit for bit as a full one.
+//!
+//! The band costs n w²/2 per factorisation, so meshes with w above [`BAND_WIDTH_LIMIT`]
+//! (≥ 64 interior nodes across both directions of an arc) use the sparse backend
+//! instead: faer's simplicial Cholesky with an AMD ordering (`reynolds_sparse`).
 
 use std::sync::Arc;
 
 use super::mesh::{gauss_points, shape, shape_derivatives, Mesh, NO_DOF};
+use super::reynolds_sparse::SparseSystem;
 use crate::skirt::SkirtError;
 
 /// Largest number of active-set passes before giving up. Warm-started calls along a
@@ -86,7 +91,7 @@ pub struct PatchTables {
 }
 
 impl PatchTables {
-    fn new(dx: f64, dy: f64, ax: f64, ay: f64) -> Self {
+    pub(super) fn new(dx: f64, dy: f64, ax: f64, ay: f64) -> Self {
         let mut t = PatchTables {
             stiffness: [[[0.0; 4]; 4]; 4],
             stiffness_lower: [[0.0; 10]; 4],
@@ -288,11 +293,173 @@ fn band_residual(k: &[f64], width: usize, p: &[f64], b: &[f64], out: &mut [f64])
     }
 }
 
-/// The FEM Reynolds system of one mesh: band layout, element scatter positions,
-/// workspaces and the warm-start cavitation set. Cloning is cheap for the shared parts
-/// (`Arc`) and copies the warm-start state.
+/// Largest half-bandwidth w (interior nodes across a patch's shorter direction + 1) for
+/// which the banded backend is used; wider meshes use the sparse one. Measured on the
+/// skirt (warm solve): banded is faster up to 48 × 80 elements per arc (w = 48), the
+/// sparse AMD factorisation from 96 × 160 (w = 96) on.
+pub const BAND_WIDTH_LIMIT: usize = 64;
+
+/// Which linear-algebra backend a [`ReynoldsSystem`] uses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LinearBackend {
+    /// Banded if the widest patch band is at most [`BAND_WIDTH_LIMIT`], else sparse.
+    Auto,
+    /// Banded Cholesky per patch in a natural ordering.
+    Band,
+    /// faer's sparse Cholesky with an AMD ordering.
+    Sparse,
+}
+
+/// The FEM Reynolds system of one mesh: band or sparse factorisation, workspaces and
+/// the warm-start cavitation set. Cloning is cheap for the shared parts (`Arc`) and
+/// copies the warm-start state.
 #[derive(Debug, Clone)]
 pub struct ReynoldsSystem {
+    backend: Backend,
+}
+
+#[derive(Debug, Clone)]
+enum Backend {
+    Band(BandSystem),
+    Sparse(SparseSystem),
+}
+
+/// Forwards a method to the backend.
+macro_rules! forward {
+    ($self:ident, $s:ident => $e:expr) => {
+        match &$self.backend {
+            Backend::Band($s) => $e,
+            Backend::Sparse($s) => $e,
+        }
+    };
+    (mut $self:ident, $s:ident => $e:expr) => {
+        match &mut $self.backend {
+            Backend::Band($s) => $e,
+            Backend::Sparse($s) => $e,
+        }
+    };
+}
+
+impl ReynoldsSystem {
+    /// Builds the system for `mesh` with the [`LinearBackend::Auto`] choice; `ax`, `ay`
+    /// scale the x and y stiffness (1, 1 for the Reynolds equation; tests may decouple
+    /// directions).
+    pub fn new(mesh: &Mesh, ax: f64, ay: f64) -> Result<Self, SkirtError> {
+        Self::with_backend(mesh, ax, ay, LinearBackend::Auto)
+    }
+
+    /// [`Self::new`] with a chosen backend.
+    pub fn with_backend(
+        mesh: &Mesh,
+        ax: f64,
+        ay: f64,
+        backend: LinearBackend,
+    ) -> Result<Self, SkirtError> {
+        let width = mesh
+            .patches
+            .iter()
+            .map(|p| p.nx.saturating_sub(1).min(p.ny.saturating_sub(1)) + 1)
+            .max()
+            .unwrap_or(0);
+        let banded = match backend {
+            LinearBackend::Auto => width <= BAND_WIDTH_LIMIT,
+            LinearBackend::Band => true,
+            LinearBackend::Sparse => false,
+        };
+        let backend = if banded {
+            Backend::Band(BandSystem::new(mesh, ax, ay)?)
+        } else {
+            Backend::Sparse(SparseSystem::new(mesh, ax, ay)?)
+        };
+        Ok(Self { backend })
+    }
+
+    /// The backend in use ([`LinearBackend::Band`] or [`LinearBackend::Sparse`]).
+    pub fn backend(&self) -> LinearBackend {
+        match self.backend {
+            Backend::Band(_) => LinearBackend::Band,
+            Backend::Sparse(_) => LinearBackend::Sparse,
+        }
+    }
+
+    /// Internal unknown index (the order of [`Self::pressure`]) of mesh unknown `dof`
+    /// (as in [`Mesh::node_dof`]).
+    pub fn internal_index(&self, mesh_dof: u32) -> usize {
+        forward!(self, s => s.internal_index(mesh_dof))
+    }
+
+    /// Number of unknowns.
+    pub fn dof_count(&self) -> usize {
+        forward!(self, s => s.dof_count())
+    }
+
+    /// Element tables of patch `patch`.
+    pub fn tables(&self, patch: usize) -> &PatchTables {
+        forward!(self, s => s.tables(patch))
+    }
+
+    /// Patch of element `e`.
+    pub fn element_patch(&self, e: usize) -> usize {
+        forward!(self, s => s.element_patch(e))
+    }
+
+    /// Unknown indices of element `e` ([`NO_DOF`] on edges).
+    pub fn element_dofs(&self, e: usize) -> &[u32; 4] {
+        forward!(self, s => s.element_dofs(e))
+    }
+
+    /// Assembles K (values only) and the three right-hand sides from Gauss-point inputs.
+    pub fn assemble(&mut self, g: &GaussInputs) {
+        forward!(mut self, s => s.assemble(g))
+    }
+
+    /// Solves the assembled system for squeeze rates (ė_t, ė_b) [m/s] with p ≥ 0, warm
+    /// started from the current cavitation set; afterwards fills ∂p/∂ė_t, ∂p/∂ė_b for
+    /// the final cavitation set.
+    pub fn solve(&mut self, de_top: f64, de_bottom: f64) -> Result<SolveStats, SkirtError> {
+        forward!(mut self, s => s.solve(de_top, de_bottom))
+    }
+
+    /// λ_i = (K p − b)_i with the unmodified K (nodal flux residual) [m³/s].
+    pub fn flux_residual(&self, i: usize) -> f64 {
+        forward!(self, s => s.flux_residual(i))
+    }
+
+    /// Pressure at the unknowns [Pa].
+    pub fn pressure(&self) -> &[f64] {
+        forward!(self, s => s.pressure())
+    }
+
+    /// ∂p/∂ė_t at the unknowns [Pa·s/m] (for the last cavitation set).
+    pub fn pressure_d_top(&self) -> &[f64] {
+        forward!(self, s => s.pressure_d_top())
+    }
+
+    /// ∂p/∂ė_b at the unknowns [Pa·s/m].
+    pub fn pressure_d_bottom(&self) -> &[f64] {
+        forward!(self, s => s.pressure_d_bottom())
+    }
+
+    /// Current right-hand side b [m³/s] (after the last solve).
+    pub fn rhs(&self) -> &[f64] {
+        forward!(self, s => s.rhs())
+    }
+
+    /// Cavitation set (true = cavitated, p = 0 imposed) of the unknowns.
+    pub fn cavitated(&self) -> &[bool] {
+        forward!(self, s => s.cavitated())
+    }
+
+    /// Replaces the warm-start cavitation set; `false` if the length does not match.
+    pub fn set_cavitated(&mut self, set: &[bool]) -> bool {
+        forward!(mut self, s => s.set_cavitated(set))
+    }
+}
+
+/// The banded backend: band layout, element scatter positions, workspaces and the
+/// warm-start cavitation set.
+#[derive(Debug, Clone)]
+struct BandSystem {
     n: usize,
     blocks: Arc<[Block]>,
     /// Block of each internal unknown.
@@ -323,11 +490,11 @@ pub struct ReynoldsSystem {
     next: Vec<bool>,
 }
 
-fn solve_error(what: impl std::fmt::Display) -> SkirtError {
+pub(super) fn solve_error(what: impl std::fmt::Display) -> SkirtError {
     SkirtError::LinearSolve(what.to_string())
 }
 
-impl ReynoldsSystem {
+impl BandSystem {
     /// Builds the band layout for `mesh`; `ax`, `ay` scale the x and y stiffness (1, 1
     /// for the Reynolds equation; tests may decouple directions).
     pub fn new(mesh: &Mesh, ax: f64, ay: f64) -> Result<Self, SkirtError> {

@@ -733,3 +733,68 @@ fn absurd_mesh_counts_are_refused_without_allocating() {
         assert!(FilmSolver::new(&p).is_err());
     }
 }
+
+#[test]
+fn band_and_sparse_backends_agree_on_a_cavitating_problem() {
+    use super::reynolds::LinearBackend;
+    // A source that changes sign across the pad cavitates part of it; the squeeze
+    // sources exercise the rate derivatives.
+    let (lx, ly) = (0.04, 0.03);
+    for (nx, ny) in [(12, 20), (17, 9)] {
+        let mesh = Mesh::from_patches(&[(0.0, 0.0, lx, ly, nx, ny), (lx, 0.0, lx, ly, ny, nx)]);
+        let mut g = GaussInputs::zeros(mesh.gauss_count());
+        for i in 0..mesh.gauss_count() {
+            let (x, y) = (mesh.gauss_x_m[i], mesh.gauss_y_m[i]);
+            let h = 20e-6 + 5e-6 * (7.0 * x / lx).cos();
+            g.coefficient[i] = h * h * h / (12.0 * MU);
+            g.source[i] = 1e-4 * (9.0 * x / lx).sin() * (3.0 * y / ly).cos();
+            g.flux[i] = 1e-9 * (5.0 * y / ly).sin();
+            g.squeeze_top[i] = -(1.0 - y / ly);
+            g.squeeze_bottom[i] = -y / ly;
+        }
+        let mut sys = [LinearBackend::Band, LinearBackend::Sparse].map(|b| {
+            let mut s = ReynoldsSystem::with_backend(&mesh, 1.0, 1.0, b).unwrap();
+            assert_eq!(s.backend(), b);
+            s.assemble(&g);
+            s
+        });
+        let stats = sys.each_mut().map(|s| s.solve(2e-4, -1e-4).unwrap());
+        assert_eq!(stats[0].cavitated, stats[1].cavitated);
+        assert!(stats[0].cavitated > 10, "{stats:?}");
+        let by_mesh = |s: &ReynoldsSystem, f: &[f64]| -> Vec<f64> {
+            (0..s.dof_count() as u32)
+                .map(|d| f[s.internal_index(d)])
+                .collect()
+        };
+        for field in 0..3 {
+            let v = sys.each_ref().map(|s| {
+                let f = match field {
+                    0 => s.pressure(),
+                    1 => s.pressure_d_top(),
+                    _ => s.pressure_d_bottom(),
+                };
+                by_mesh(s, f)
+            });
+            let scale = v[1].iter().fold(0.0f64, |m, x| m.max(x.abs()));
+            let worst = v[0]
+                .iter()
+                .zip(&v[1])
+                .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+            assert!(
+                scale > 0.0 && worst <= 1e-11 * scale,
+                "field {field}: {worst} of {scale}"
+            );
+        }
+    }
+    // The automatic choice: banded for narrow bands, sparse for wide ones.
+    let narrow = Mesh::from_patches(&[(0.0, 0.0, 1.0, 1.0, 64, 400)]);
+    let wide = Mesh::from_patches(&[(0.0, 0.0, 1.0, 1.0, 66, 66)]);
+    assert_eq!(
+        ReynoldsSystem::new(&narrow, 1.0, 1.0).unwrap().backend(),
+        LinearBackend::Band
+    );
+    assert_eq!(
+        ReynoldsSystem::new(&wide, 1.0, 1.0).unwrap().backend(),
+        LinearBackend::Sparse
+    );
+}
