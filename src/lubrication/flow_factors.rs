@@ -157,6 +157,13 @@ pub fn pressure_shear_factor(h_ratio: f64) -> f64 {
     1.0 - 1.40 * (-0.66 * h).exp()
 }
 
+/// Above this H, 1 − 0.90 exp(−0.56 H) rounds to 1 (0.9 e^(−0.56·68) ≈ 2.6e-17 < 2⁻⁵⁴).
+const PHI_X_IS_ONE: f64 = 68.0;
+/// Above this H, 1 − 1.40 exp(−0.66 H) rounds to 1 (1.4 e^(−0.66·59) ≈ 1.6e-17 < 2⁻⁵⁴).
+const PHI_FP_IS_ONE: f64 = 59.0;
+/// Above this H, |φfs| ≤ fit(7) e^(−35) ≈ 8e-18 is below half an ulp of φf ≥ 1.
+const PHI_FS_NEGLIGIBLE: f64 = 42.0;
+
 impl FlowFactors {
     /// All factors at film parameter `h_ratio` = h/σ; `vr_diff` = V_r1 − V_r2 =
     /// (σ1² − σ2²)/σ² with surface 1 the skirt and surface 2 the liner.
@@ -173,13 +180,30 @@ impl FlowFactors {
                 phi_fp: 1.0,
             };
         }
+        // Below that, each factor whose exponential term is already below half an ulp
+        // of its smooth-film value is that value exactly in floating point (checked by
+        // a test), so its exp is skipped: φx = 1 above H = 68, φfp = 1 above H = 59, and
+        // φfs (used only in φf + φfs, φf ≥ 1 there, |V_r1 − V_r2| ≤ 1) is dropped
+        // above H = 42.
         Self {
-            phi_x: pressure_flow_factor(h_ratio),
+            phi_x: if h_ratio > PHI_X_IS_ONE {
+                1.0
+            } else {
+                pressure_flow_factor(h_ratio)
+            },
             phi_s: vr_diff * shear_flow_function(h_ratio),
             phi_c: contact_factor(h_ratio),
             phi_f: shear_stress_factor(h_ratio),
-            phi_fs: vr_diff * shear_stress_fit(h_ratio),
-            phi_fp: pressure_shear_factor(h_ratio),
+            phi_fs: if h_ratio > PHI_FS_NEGLIGIBLE {
+                0.0
+            } else {
+                vr_diff * shear_stress_fit(h_ratio)
+            },
+            phi_fp: if h_ratio > PHI_FP_IS_ONE {
+                1.0
+            } else {
+                pressure_shear_factor(h_ratio)
+            },
         }
     }
 }
@@ -258,6 +282,26 @@ mod tests {
         // Clamped below H = 0.5.
         assert_eq!(contact_factor(0.1), contact_factor(0.5));
         assert_eq!(pressure_flow_factor(-3.0), pressure_flow_factor(0.5));
+    }
+
+    #[test]
+    fn skipped_exponentials_do_not_change_the_factors_in_floating_point() {
+        for i in 0..=40_000 {
+            let h = 40.0 + 41.0 * i as f64 / 40_000.0;
+            if h > PHI_X_IS_ONE {
+                assert_eq!(pressure_flow_factor(h), 1.0, "H = {h}");
+            }
+            if h > PHI_FP_IS_ONE {
+                assert_eq!(pressure_shear_factor(h), 1.0, "H = {h}");
+            }
+            if h > PHI_FS_NEGLIGIBLE {
+                let f = shear_stress_factor(h);
+                assert!(f >= 1.0);
+                for vr in [-1.0, -0.5, 0.3, 1.0] {
+                    assert_eq!(f + vr * shear_stress_fit(h), f, "H = {h}, vr = {vr}");
+                }
+            }
+        }
     }
 
     #[test]
