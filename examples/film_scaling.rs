@@ -3,7 +3,9 @@
 //!
 //! Run: `cargo run --release --example film_scaling [-- MAX_SCALE]` (mesh 12·s × 20·s per
 //! arc for s = 1, 2, 4, … up to MAX_SCALE, default 8). Each figure is the median of
-//! repeated batches on one core. With `FILM_SCALING_CALLS=N` it makes exactly N warm
+//! repeated batches on one core, in CPU time of the thread where Linux reports it
+//! (`/proc/thread-self/schedstat`, so time the thread waits for a busy core does not
+//! count), in wall time otherwise. With `FILM_SCALING_CALLS=N` it makes exactly N warm
 //! calls per mesh and prints no times (for instruction counts under callgrind).
 
 use std::hint::black_box;
@@ -12,6 +14,22 @@ use std::time::Instant;
 use piston_lubrication::lubrication::FilmSolver;
 use piston_lubrication::params::Parameters;
 use piston_lubrication::skirt::{SkirtForceModel, SkirtKinematics};
+
+/// CPU time of this thread [ns], if the kernel reports it.
+fn thread_cpu_ns() -> Option<u64> {
+    let s = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
+    s.split_whitespace().next()?.parse().ok()
+}
+
+/// Seconds of `f`: thread CPU time where available, else wall time.
+fn timed(mut f: impl FnMut()) -> f64 {
+    let (c0, t0) = (thread_cpu_ns(), Instant::now());
+    f();
+    match (c0, thread_cpu_ns()) {
+        (Some(a), Some(b)) if b > a => (b - a) as f64 * 1e-9,
+        _ => t0.elapsed().as_secs_f64(),
+    }
+}
 
 fn main() {
     let max_scale: usize = std::env::args()
@@ -54,18 +72,19 @@ fn main() {
             scale *= 2;
             continue;
         }
-        // Batches of about 20 ms, median of 15.
-        let t0 = Instant::now();
-        let _ = black_box(s.skirt_load(black_box(&k)));
-        let one = t0.elapsed().as_secs_f64().max(1e-7);
-        let reps = ((0.02 / one) as usize).max(1);
+        // Batches of about 0.2 s (CPU-time accounting may be tick-grained), median of 15.
+        let one = timed(|| {
+            let _ = black_box(s.skirt_load(black_box(&k)));
+        })
+        .max(1e-7);
+        let reps = ((0.2 / one) as usize).max(1);
         let mut times: Vec<f64> = (0..15)
             .map(|_| {
-                let t = Instant::now();
-                for _ in 0..reps {
-                    let _ = black_box(s.skirt_load(black_box(&k)));
-                }
-                t.elapsed().as_secs_f64() / reps as f64
+                timed(|| {
+                    for _ in 0..reps {
+                        let _ = black_box(s.skirt_load(black_box(&k)));
+                    }
+                }) / reps as f64
             })
             .collect();
         times.sort_by(f64::total_cmp);
