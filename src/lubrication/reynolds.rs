@@ -21,14 +21,14 @@
 //! in a fixed natural order with the shorter grid direction running fastest, so each
 //! patch's matrix is a band of half-bandwidth w = min(n_x, n_y) (interior nodes across
 //! the shorter direction + 1; 12 on the default 12 × 20 arc) and patches are decoupled
-//! blocks. Each block is factorised by a banded Cholesky LLᵀ (row-oriented, dense band
-//! storage, ≈ n w²/2 multiply-adds) in preallocated buffers: no ordering, no symbolic
+//! blocks. Each block is factorised by a right-looking banded Cholesky LLᵀ (dense band
+//! stored by rows, ≈ n w²/2 multiply-adds) in preallocated buffers: no ordering, no symbolic
 //! phase, no sorting and no allocation per solve. An active-set pass refactorises only
 //! the blocks whose cavitation set changed, from the first changed row on (rows above
 //! it do not depend on it), which gives the same factor bit for bit as a full one.
 //!
 //! The band costs n w²/2 per factorisation, so meshes with w above [`BAND_WIDTH_LIMIT`]
-//! (≥ 64 interior nodes across both directions of an arc) use the sparse backend
+//! (64 or more interior nodes across the shorter direction of a patch) use the sparse backend
 //! instead: faer's simplicial Cholesky with an AMD ordering (`reynolds_sparse`).
 
 use std::sync::Arc;
