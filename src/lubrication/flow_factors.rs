@@ -81,19 +81,31 @@ pub fn shear_stress_factor(h_ratio: f64) -> f64 {
         // Horner on the precomputed series, truncated where w^terms < 1e-18 (w ≤ 1/9,
         // so at most 24 terms: (1/9)^24 ≈ 1e-23).
         let w = 1.0 / (z * z);
-        let terms = if w < 2.5e-3 {
-            7
+        if w < 2.5e-3 {
+            series_in_w::<7>(w)
         } else if w < 1.0 / 81.0 {
-            11
+            series_in_w::<11>(w)
         } else {
-            PHI_F_TERMS
-        };
-        let mut acc = 0.0;
-        for &c in PHI_F_SERIES[..terms].iter().rev() {
-            acc = acc * w + c;
+            series_in_w::<PHI_F_TERMS>(w)
         }
-        acc
     }
+}
+
+/// Σ c_k w^k over the first `N` terms of [`PHI_F_SERIES`], by two interleaved Horner
+/// chains in w² (even and odd powers), which halves the dependent multiply-add chain of
+/// plain Horner (a fixed order, so reproducible; rounding-level equal to Horner).
+#[inline]
+fn series_in_w<const N: usize>(w: f64) -> f64 {
+    let c = &PHI_F_SERIES[..N];
+    let w2 = w * w;
+    let (mut even, mut odd) = (0.0, 0.0);
+    for j in (0..N.div_ceil(2)).rev() {
+        even = even * w2 + c[2 * j];
+        if 2 * j + 1 < N {
+            odd = odd * w2 + c[2 * j + 1];
+        }
+    }
+    even + w * odd
 }
 
 /// Number of terms of the large-H series of φf.
@@ -123,13 +135,20 @@ const fn phi_f_series() -> [f64; PHI_F_TERMS] {
 /// fit(7)·exp(−(H − 7)), which tends to 0 as the surfaces separate (an assumption).
 pub fn shear_stress_fit(h_ratio: f64) -> f64 {
     let h = h_ratio.max(H_FLOOR);
-    let fit = |h: f64| 11.1 * h.powf(2.31) * (-2.38 * h + 0.11 * h * h).exp();
     if h <= 7.0 {
-        fit(h)
+        shear_stress_fit_raw(h)
     } else {
-        fit(7.0) * (-(h - 7.0)).exp()
+        SHEAR_STRESS_FIT_AT_7 * (-(h - 7.0)).exp()
     }
 }
+
+/// The fit 11.1 H^2.31 exp(−2.38 H + 0.11 H²) itself.
+fn shear_stress_fit_raw(h: f64) -> f64 {
+    11.1 * h.powf(2.31) * (-2.38 * h + 0.11 * h * h).exp()
+}
+
+/// `shear_stress_fit_raw(7.0)`, precomputed (checked by a test).
+const SHEAR_STRESS_FIT_AT_7: f64 = 0.012_676_537_344_360_903;
 
 /// Pressure-gradient shear-stress factor φfp = 1 − 1.40 exp(−0.66 H), H clamped at
 /// [`H_FLOOR`].
@@ -137,6 +156,13 @@ pub fn pressure_shear_factor(h_ratio: f64) -> f64 {
     let h = h_ratio.max(H_FLOOR);
     1.0 - 1.40 * (-0.66 * h).exp()
 }
+
+/// Above this H, 1 − 0.90 exp(−0.56 H) rounds to 1 (0.9 e^(−0.56·68) ≈ 2.6e-17 < 2⁻⁵⁴).
+const PHI_X_IS_ONE: f64 = 68.0;
+/// Above this H, 1 − 1.40 exp(−0.66 H) rounds to 1 (1.4 e^(−0.66·59) ≈ 1.6e-17 < 2⁻⁵⁴).
+const PHI_FP_IS_ONE: f64 = 59.0;
+/// Above this H, |φfs| ≤ fit(7) e^(−35) ≈ 8e-18 is below half an ulp of φf ≥ 1.
+const PHI_FS_NEGLIGIBLE: f64 = 42.0;
 
 impl FlowFactors {
     /// All factors at film parameter `h_ratio` = h/σ; `vr_diff` = V_r1 − V_r2 =
@@ -154,13 +180,30 @@ impl FlowFactors {
                 phi_fp: 1.0,
             };
         }
+        // Below that, each factor whose exponential term is already below half an ulp
+        // of its smooth-film value is that value exactly in floating point (checked by
+        // a test), so its exp is skipped: φx = 1 above H = 68, φfp = 1 above H = 59, and
+        // φfs (used only in φf + φfs, φf ≥ 1 there, |V_r1 − V_r2| ≤ 1) is dropped
+        // above H = 42.
         Self {
-            phi_x: pressure_flow_factor(h_ratio),
+            phi_x: if h_ratio > PHI_X_IS_ONE {
+                1.0
+            } else {
+                pressure_flow_factor(h_ratio)
+            },
             phi_s: vr_diff * shear_flow_function(h_ratio),
             phi_c: contact_factor(h_ratio),
             phi_f: shear_stress_factor(h_ratio),
-            phi_fs: vr_diff * shear_stress_fit(h_ratio),
-            phi_fp: pressure_shear_factor(h_ratio),
+            phi_fs: if h_ratio > PHI_FS_NEGLIGIBLE {
+                0.0
+            } else {
+                vr_diff * shear_stress_fit(h_ratio)
+            },
+            phi_fp: if h_ratio > PHI_FP_IS_ONE {
+                1.0
+            } else {
+                pressure_shear_factor(h_ratio)
+            },
         }
     }
 }
@@ -239,6 +282,32 @@ mod tests {
         // Clamped below H = 0.5.
         assert_eq!(contact_factor(0.1), contact_factor(0.5));
         assert_eq!(pressure_flow_factor(-3.0), pressure_flow_factor(0.5));
+    }
+
+    #[test]
+    fn skipped_exponentials_do_not_change_the_factors_in_floating_point() {
+        for i in 0..=40_000 {
+            let h = 40.0 + 41.0 * i as f64 / 40_000.0;
+            if h > PHI_X_IS_ONE {
+                assert_eq!(pressure_flow_factor(h), 1.0, "H = {h}");
+            }
+            if h > PHI_FP_IS_ONE {
+                assert_eq!(pressure_shear_factor(h), 1.0, "H = {h}");
+            }
+            if h > PHI_FS_NEGLIGIBLE {
+                let f = shear_stress_factor(h);
+                assert!(f >= 1.0);
+                for vr in [-1.0, -0.5, 0.3, 1.0] {
+                    assert_eq!(f + vr * shear_stress_fit(h), f, "H = {h}, vr = {vr}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn precomputed_fit_at_7_matches_the_fit() {
+        let v = shear_stress_fit_raw(7.0);
+        assert!((SHEAR_STRESS_FIT_AT_7 - v).abs() <= 1e-15 * v, "{v:?}");
     }
 
     #[test]
