@@ -156,14 +156,9 @@ fn load_skirt_profile(
         return Ok(None);
     }
     let path = resolve_table(name, resource_dir)?;
-    SkirtProfile::load(
-        &path,
-        params.skirt_length,
-        params.clearance,
-        params.skirt_half_angle,
-    )
-    .map(|p| Some(Arc::new(p)))
-    .map_err(|e| format!("skirtProfileFile: {e}"))
+    SkirtProfile::load_for(&path, params)
+        .map(|p| Some(Arc::new(p)))
+        .map_err(|e| format!("skirtProfileFile: {e}"))
 }
 
 impl PistonFmu {

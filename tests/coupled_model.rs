@@ -298,13 +298,8 @@ fn reference_table() -> std::sync::Arc<piston_lubrication::geometry::skirt_profi
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("resources/reference_skirt_profile.csv");
     std::sync::Arc::new(
-        piston_lubrication::geometry::skirt_profile::SkirtProfile::load(
-            &path,
-            p.skirt_length,
-            p.clearance,
-            p.skirt_half_angle,
-        )
-        .expect("the packaged reference table"),
+        piston_lubrication::geometry::skirt_profile::SkirtProfile::load_for(&path, &p)
+            .expect("the packaged reference table"),
     )
 }
 
@@ -359,13 +354,8 @@ fn skirt_ovality_opens_the_gap_toward_the_pin_and_lowers_friction() {
         text.push_str(&format!("{y:e},{drop:e},60e-6\n"));
     }
     std::fs::write(&path, text).unwrap();
-    let oval = piston_lubrication::geometry::skirt_profile::SkirtProfile::load(
-        &path,
-        p.skirt_length,
-        p.clearance,
-        p.skirt_half_angle,
-    )
-    .unwrap();
+    let oval =
+        piston_lubrication::geometry::skirt_profile::SkirtProfile::load_for(&path, &p).unwrap();
     let round = periodic_with(&p, &gas, None);
     let s = periodic_with(&p, &gas, Some(std::sync::Arc::new(oval)));
     println!(

@@ -94,14 +94,9 @@ impl EngineArgs {
         let Some(path) = path else {
             return Ok(None);
         };
-        SkirtProfile::load(
-            &path,
-            params.skirt_length,
-            params.clearance,
-            params.skirt_half_angle,
-        )
-        .map(|p| Some(Arc::new(p)))
-        .map_err(|e| format!("skirt profile: {e}"))
+        SkirtProfile::load_for(&path, params)
+            .map(|p| Some(Arc::new(p)))
+            .map_err(|e| format!("skirt profile: {e}"))
     }
 }
 

@@ -7,6 +7,7 @@
 //! forces are pressure × tributary area [N]; deflections `δ = C · F` [m].
 
 use super::matrix_market::{self, MatrixMarketError, MAX_DIMENSION};
+use crate::geometry::csv_table::{CsvTable, TableError};
 use nalgebra::DMatrix;
 use std::path::{Path, PathBuf};
 use thiserror::Error;
@@ -62,6 +63,10 @@ pub enum ComplianceError {
         /// Cause.
         source: std::io::Error,
     },
+    /// The node CSV is not a readable table (missing, a directory, too large, not UTF-8,
+    /// empty).
+    #[error(transparent)]
+    Table(TableError),
     /// The node CSV's header is missing or different.
     #[error("{path}:1: node CSV header must be `{NODE_CSV_HEADER}`, found {found:?}")]
     NodeHeader {
@@ -366,58 +371,53 @@ fn check_matrix(matrix: &DMatrix<f64>, path: &Path) -> Result<(), ComplianceErro
     Ok(())
 }
 
-/// Reads a node CSV (header [`NODE_CSV_HEADER`]) and checks every row against `geometry`.
+/// Reads a node CSV (header [`NODE_CSV_HEADER`]) with the project's strict table reader
+/// ([`CsvTable`]: size, encoding and number checks) and checks every row against
+/// `geometry`.
 pub fn read_nodes(path: &Path, geometry: &ArcGeometry) -> Result<Vec<EhdNode>, ComplianceError> {
-    let text = std::fs::read_to_string(path).map_err(|source| ComplianceError::Io {
+    let row_err = |line: usize, message: String, text: String| ComplianceError::NodeRow {
         path: path.to_path_buf(),
-        source,
+        line,
+        message,
+        text,
+    };
+    let table = CsvTable::load(path).map_err(|e| match e {
+        TableError::Cell {
+            line,
+            column,
+            text,
+            reason,
+            ..
+        } => row_err(line, format!("{column}: {reason}"), text),
+        other => ComplianceError::Table(other),
     })?;
-    let mut lines = text.lines();
-    let header = lines.next().unwrap_or("").trim();
-    if header.replace(' ', "") != NODE_CSV_HEADER {
+    let (Some(ia), Some(iy)) = (table.column("alpha_rad"), table.column("axial_position_m")) else {
         return Err(ComplianceError::NodeHeader {
             path: path.to_path_buf(),
-            found: header.to_string(),
+            found: table.columns.join(","),
+        });
+    };
+    if table.columns.len() != 2 {
+        return Err(ComplianceError::NodeHeader {
+            path: path.to_path_buf(),
+            found: table.columns.join(","),
         });
     }
-    let mut nodes = Vec::new();
-    for (i, l) in lines.enumerate() {
-        let line = i + 2;
-        if l.trim().is_empty() {
-            continue;
-        }
-        let row_err = |message: String| ComplianceError::NodeRow {
-            path: path.to_path_buf(),
-            line,
-            message,
-            text: l.to_string(),
-        };
-        let f: Vec<&str> = l.split(',').map(str::trim).collect();
-        if f.len() != 2 {
-            return Err(row_err(format!("need 2 columns, found {}", f.len())));
-        }
-        let num = |t: &str, col: &str| {
-            t.parse::<f64>()
-                .map_err(|_| row_err(format!("{col} is not a number")))
-        };
-        let node = EhdNode {
-            alpha_rad: num(f[0], "alpha_rad")?,
-            axial_position_m: num(f[1], "axial_position_m")?,
-        };
-        check_node(&node, geometry).map_err(row_err)?;
-        nodes.push(node);
-        if nodes.len() > MAX_DIMENSION {
-            return Err(ComplianceError::NodeCount {
-                path: path.to_path_buf(),
-                nodes: nodes.len(),
-            });
-        }
-    }
-    if nodes.is_empty() {
+    if table.rows.len() > MAX_DIMENSION || table.rows.is_empty() {
         return Err(ComplianceError::NodeCount {
             path: path.to_path_buf(),
-            nodes: 0,
+            nodes: table.rows.len(),
         });
+    }
+    let mut nodes = Vec::with_capacity(table.rows.len());
+    for (line, row) in &table.rows {
+        let node = EhdNode {
+            alpha_rad: row[ia],
+            axial_position_m: row[iy],
+        };
+        check_node(&node, geometry)
+            .map_err(|m| row_err(*line, m, format!("{},{}", row[ia], row[iy])))?;
+        nodes.push(node);
     }
     Ok(nodes)
 }

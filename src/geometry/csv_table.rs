@@ -122,9 +122,9 @@ impl CsvTable {
                     column: columns.last().cloned().unwrap_or_default(),
                     text: l.to_string(),
                     reason: format!(
-                        "{} cells where the header has {} columns",
-                        cells.len(),
-                        columns.len()
+                        "need {} columns as in the header, found {} cells",
+                        columns.len(),
+                        cells.len()
                     ),
                 });
             }

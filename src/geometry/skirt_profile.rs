@@ -58,6 +58,17 @@ impl SkirtProfile {
         Self::from_table(&t, skirt_length_m, clearance_m, half_angle_rad)
     }
 
+    /// Reads a profile table for the skirt of a parameter set (length, clearance and arc
+    /// half angle from `params`).
+    pub fn load_for(path: &Path, params: &crate::params::Parameters) -> Result<Self, TableError> {
+        Self::load(
+            path,
+            params.skirt_length,
+            params.clearance,
+            params.skirt_half_angle,
+        )
+    }
+
     /// As [`SkirtProfile::load`], from a parsed table.
     pub fn from_table(
         t: &CsvTable,

@@ -494,6 +494,64 @@ pub(super) fn solve_error(what: impl std::fmt::Display) -> SkirtError {
     SkirtError::LinearSolve(what.to_string())
 }
 
+// The cavitation (active-set) rules both linear backends share.
+
+/// b = b0 + ė_t b_top + ė_b b_bottom for the squeeze rates [m/s]; returns the tolerance
+/// on the flux residual λ, 1e-11 max |b| (an error if b is not finite).
+pub(super) fn squeeze_rhs(
+    b: &mut [f64],
+    (b0, b_top, b_bottom): (&[f64], &[f64], &[f64]),
+    de_top: f64,
+    de_bottom: f64,
+) -> Result<f64, SkirtError> {
+    let mut b_scale = 0.0f64;
+    for i in 0..b.len() {
+        b[i] = b0[i] + de_top * b_top[i] + de_bottom * b_bottom[i];
+        b_scale = b_scale.max(b[i].abs());
+    }
+    if !b_scale.is_finite() {
+        return Err(SkirtError::NonFiniteResult);
+    }
+    Ok(1e-11 * b_scale)
+}
+
+/// The tolerance on negative pressure, 1e-11 max |p| (an error if p is not finite).
+pub(super) fn pressure_tolerance(p: &[f64]) -> Result<f64, SkirtError> {
+    let p_scale = p.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    if !p_scale.is_finite() {
+        return Err(SkirtError::NonFiniteResult);
+    }
+    Ok(1e-11 * p_scale)
+}
+
+/// The primal–dual active-set rule for one unknown: a cavitated node stays cavitated
+/// unless releasing it lowers the energy (flux residual λ < 0); a free node cavitates
+/// when its pressure is negative.
+pub(super) fn cavitated_next(
+    cavitated: bool,
+    p: f64,
+    lambda: f64,
+    p_tol: f64,
+    lambda_tol: f64,
+) -> bool {
+    if cavitated {
+        lambda >= -lambda_tol
+    } else {
+        p < -p_tol
+    }
+}
+
+/// Right-hand sides of ∂p/∂ė_t and ∂p/∂ė_b, side by side in `dp` (2n): b_top and b_bottom
+/// at the free unknowns, 0 at the cavitated ones.
+pub(super) fn rate_rhs(dp: &mut [f64], b_top: &[f64], b_bottom: &[f64], cavitated: &[bool]) {
+    let n = cavitated.len();
+    for i in 0..n {
+        let free = !cavitated[i];
+        dp[i] = if free { b_top[i] } else { 0.0 };
+        dp[n + i] = if free { b_bottom[i] } else { 0.0 };
+    }
+}
+
 impl BandSystem {
     /// Builds the band layout for `mesh`; `ax`, `ay` scale the x and y stiffness (1, 1
     /// for the Reynolds equation; tests may decouple directions).
@@ -682,16 +740,8 @@ impl BandSystem {
     /// started from the current cavitation set; afterwards fills ∂p/∂ė_t, ∂p/∂ė_b for
     /// the final cavitation set.
     pub fn solve(&mut self, de_top: f64, de_bottom: f64) -> Result<SolveStats, SkirtError> {
-        let n = self.n;
-        let mut b_scale = 0.0f64;
-        for i in 0..n {
-            self.b[i] = self.b0[i] + de_top * self.b_top[i] + de_bottom * self.b_bottom[i];
-            b_scale = b_scale.max(self.b[i].abs());
-        }
-        if !b_scale.is_finite() {
-            return Err(SkirtError::NonFiniteResult);
-        }
-        let lambda_tol = 1e-11 * b_scale;
+        let sources = (&self.b0[..], &self.b_top[..], &self.b_bottom[..]);
+        let lambda_tol = squeeze_rhs(&mut self.b, sources, de_top, de_bottom)?;
         let mut passes = 0;
         // First row of each block whose factor must be recomputed (len = up to date).
         let mut from = [0usize; MAX_BLOCKS];
@@ -706,11 +756,7 @@ impl BandSystem {
         loop {
             passes += 1;
             self.factorize_and_solve(from)?;
-            let p_scale = self.p.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-            if !p_scale.is_finite() {
-                return Err(SkirtError::NonFiniteResult);
-            }
-            let p_tol = 1e-11 * p_scale;
+            let p_tol = pressure_tolerance(&self.p)?;
             let mut changed = false;
             for (bi, blk) in self.blocks.iter().enumerate() {
                 from[bi] = blk.len;
@@ -727,12 +773,13 @@ impl BandSystem {
                 }
                 for r in 0..blk.len {
                     let i = blk.start + r;
-                    let next = if self.cavitated[i] {
-                        // Stay cavitated unless releasing the node lowers the energy (λ < 0).
-                        self.lambda[i] >= -lambda_tol
-                    } else {
-                        self.p[i] < -p_tol
-                    };
+                    let next = cavitated_next(
+                        self.cavitated[i],
+                        self.p[i],
+                        self.lambda[i],
+                        p_tol,
+                        lambda_tol,
+                    );
                     self.next[i] = next;
                     if next != self.cavitated[i] {
                         changed = true;
@@ -821,11 +868,7 @@ impl BandSystem {
 
     fn solve_rate_derivatives(&mut self) {
         let n = self.n;
-        for i in 0..n {
-            let free = !self.cavitated[i];
-            self.dp[i] = if free { self.b_top[i] } else { 0.0 };
-            self.dp[n + i] = if free { self.b_bottom[i] } else { 0.0 };
-        }
+        rate_rhs(&mut self.dp, &self.b_top, &self.b_bottom, &self.cavitated);
         let (top, bottom) = self.dp.split_at_mut(n);
         for blk in self.blocks.iter() {
             let rows = blk.start..blk.start + blk.len;

@@ -18,7 +18,10 @@ use faer::sparse::{SparseColMatRef, SymbolicSparseColMat, SymbolicSparseColMatRe
 use faer::{Conj, Par, Side};
 
 use super::mesh::{Mesh, NO_DOF};
-use super::reynolds::{solve_error, GaussInputs, PatchTables, SolveStats, MAX_ACTIVE_SET_PASSES};
+use super::reynolds::{
+    cavitated_next, pressure_tolerance, rate_rhs, solve_error, squeeze_rhs, GaussInputs,
+    PatchTables, SolveStats, MAX_ACTIVE_SET_PASSES,
+};
 use crate::skirt::SkirtError;
 
 /// The FEM Reynolds system of one mesh with faer's sparse Cholesky (AMD ordering and
@@ -293,33 +296,22 @@ impl SparseSystem {
     /// started from the current cavitation set; afterwards fills ∂p/∂ė_t, ∂p/∂ė_b for
     /// the final cavitation set.
     pub(super) fn solve(&mut self, de_top: f64, de_bottom: f64) -> Result<SolveStats, SkirtError> {
-        let n = self.n;
-        let mut b_scale = 0.0f64;
-        for i in 0..n {
-            self.b[i] = self.b0[i] + de_top * self.b_top[i] + de_bottom * self.b_bottom[i];
-            b_scale = b_scale.max(self.b[i].abs());
-        }
-        if !b_scale.is_finite() {
-            return Err(SkirtError::NonFiniteResult);
-        }
-        let lambda_tol = 1e-11 * b_scale;
+        let sources = (&self.b0[..], &self.b_top[..], &self.b_bottom[..]);
+        let lambda_tol = squeeze_rhs(&mut self.b, sources, de_top, de_bottom)?;
         let mut passes = 0;
         loop {
             passes += 1;
             self.factorize_and_solve()?;
-            let p_scale = self.p.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-            if !p_scale.is_finite() {
-                return Err(SkirtError::NonFiniteResult);
-            }
-            let p_tol = 1e-11 * p_scale;
+            let p_tol = pressure_tolerance(&self.p)?;
             let mut changed = false;
-            for i in 0..n {
-                let next = if self.cavitated[i] {
-                    // Stay cavitated unless releasing the node lowers the energy (λ < 0).
-                    self.flux_residual(i) >= -lambda_tol
+            for i in 0..self.n {
+                // λ only matters for the cavitated nodes
+                let lambda = if self.cavitated[i] {
+                    self.flux_residual(i)
                 } else {
-                    self.p[i] < -p_tol
+                    0.0
                 };
+                let next = cavitated_next(self.cavitated[i], self.p[i], lambda, p_tol, lambda_tol);
                 self.next[i] = next;
                 changed |= next != self.cavitated[i];
             }
@@ -389,11 +381,7 @@ impl SparseSystem {
 
     fn solve_rate_derivatives(&mut self) -> Result<(), SkirtError> {
         let n = self.n;
-        for i in 0..n {
-            let free = !self.cavitated[i];
-            self.dp[i] = if free { self.b_top[i] } else { 0.0 };
-            self.dp[n + i] = if free { self.b_bottom[i] } else { 0.0 };
-        }
+        rate_rhs(&mut self.dp, &self.b_top, &self.b_bottom, &self.cavitated);
         let llt = LltRef::<u32, f64>::new(&self.symbolic, &self.l_values);
         let rhs = MatMut::from_column_major_slice_mut(&mut self.dp, n, 2);
         llt.solve_in_place_with_conj(Conj::No, rhs, Par::Seq, MemStack::new(&mut self.stack));
