@@ -138,6 +138,11 @@ struct Ehd {
     last_step: Vec<f64>,
     /// q at the start of the call, put back on failure.
     start: Vec<f64>,
+    /// q predicted for the call (the tangent's prediction, before any Newton step).
+    predicted: Vec<f64>,
+    /// Typical sizes of the kinematics (e_t, e_b [m], ė_t, ė_b [m/s], u [m/s]) that
+    /// weight the secant update of the tangent.
+    kinematic_scale: [f64; KINEMATIC_INPUTS],
     /// Newton iterations allowed per call (`elasticIterationLimit`, default
     /// [`MAX_EHD_ITERATIONS`](super::ehd::MAX_EHD_ITERATIONS)).
     max_iterations: usize,
@@ -425,6 +430,12 @@ impl FilmSolver {
                     step: nalgebra::DVector::zeros(m),
                     last_step: vec![0.0; m],
                     start: vec![0.0; m],
+                    predicted: vec![0.0; m],
+                    kinematic_scale: {
+                        let rate = p.clearance * SECANT_CRANK_SPEED_RAD_S;
+                        let u = p.crank_radius * SECANT_CRANK_SPEED_RAD_S;
+                        [p.clearance, p.clearance, rate, rate, u]
+                    },
                     max_iterations: (p.elastic_iteration_limit as usize).max(1),
                     stats: EhdStats::default(),
                     totals: EhdTotals::default(),
@@ -995,6 +1006,7 @@ impl FilmSolver {
             k.piston_velocity_m_s,
         ];
         ehd.state.predict(&kinematics);
+        ehd.predicted.copy_from_slice(&ehd.state.modal_m);
         for it in 1..=ehd.max_iterations {
             transfer.to_nodes(&ehd.state.modal_m, &mut ehd.state.deflection_m);
             transfer.at_gauss(
@@ -1036,6 +1048,7 @@ impl FilmSolver {
             ehd.stats.iterations = it;
             ehd.stats.residual_m = if nodal.is_finite() { nodal } else { r };
             if nodal <= ehd.tolerance_m {
+                ehd.secant_update(&kinematics);
                 ehd.state.kinematics = kinematics;
                 ehd.stats.max_deflection_m = ehd
                     .state
@@ -1089,6 +1102,58 @@ impl FilmSolver {
         })
     }
 }
+
+impl Ehd {
+    /// Broyden's least-change update of the tangent dq/dk after a converged call at
+    /// `k`: T += (q − q_pred) (W Δk)ᵀ / (Δkᵀ W Δk), W = diag(1/scale²), so that T maps
+    /// the last change of the kinematics onto the change of q it really caused. Skipped
+    /// when the prediction was already within a few tolerances (the converged q carries
+    /// errors of that size) or there is no tangent.
+    fn secant_update(&mut self, k: &[f64; KINEMATIC_INPUTS]) {
+        let m = self.state.modal_m.len();
+        if self.state.tangent.len() != m * KINEMATIC_INPUTS {
+            return;
+        }
+        let err2: f64 = self
+            .state
+            .modal_m
+            .iter()
+            .zip(&self.predicted)
+            .map(|(a, b)| (a - b) * (a - b))
+            .sum();
+        if err2 <= (SECANT_THRESHOLD * self.tolerance_m).powi(2) {
+            return;
+        }
+        let w: [f64; KINEMATIC_INPUTS] = std::array::from_fn(|i| {
+            (k[i] - self.state.kinematics[i]) / (self.kinematic_scale[i] * self.kinematic_scale[i])
+        });
+        let denom: f64 = (0..KINEMATIC_INPUTS)
+            .map(|i| w[i] * (k[i] - self.state.kinematics[i]))
+            .sum();
+        if !(denom.is_finite() && denom > 0.0) {
+            return;
+        }
+        for (row, (q, qp)) in self
+            .state
+            .tangent
+            .chunks_exact_mut(KINEMATIC_INPUTS)
+            .zip(self.state.modal_m.iter().zip(&self.predicted))
+        {
+            let e = (q - qp) / denom;
+            for (t, wi) in row.iter_mut().zip(&w) {
+                *t += e * wi;
+            }
+        }
+    }
+}
+
+/// A secant update of the tangent needs a prediction error above this many coupled
+/// tolerances (‖q − q_pred‖₂).
+const SECANT_THRESHOLD: f64 = 3.0;
+
+/// Crank speed that sizes the rates in the secant update's weights [rad/s] (about
+/// 2000 rpm; only the order of magnitude matters).
+const SECANT_CRANK_SPEED_RAD_S: f64 = 200.0;
 
 impl FilmSolver {
     /// Adds −∂(K p − b)/∂h · Δh of Gauss point `gi` for a gap change Δh = `dh` [m per
