@@ -140,6 +140,8 @@ struct Ehd {
     start: Vec<f64>,
     /// q predicted for the call (the tangent's prediction, before any Newton step).
     predicted: Vec<f64>,
+    /// Workspace of [`FilmSolver::deflection_rate_loads`].
+    rate_work: RateWork,
     /// Typical sizes of the kinematics (e_t, e_b [m], ė_t, ė_b [m/s], u [m/s]) that
     /// weight the secant update of the tangent.
     kinematic_scale: [f64; KINEMATIC_INPUTS],
@@ -149,6 +151,21 @@ struct Ehd {
     stats: EhdStats,
     totals: EhdTotals,
     min_film: Arc<MinFilmGrid>,
+}
+
+/// Workspace of the deflection part of the rate derivatives (sized on first use).
+#[derive(Debug, Clone)]
+struct RateWork {
+    slopes: Vec<GaussSlopes>,
+    /// dq/dė [m per m/s] (m).
+    modal: Vec<f64>,
+    /// Φ dq/dė at the EHD nodes (n).
+    nodal: Vec<f64>,
+    /// At the Gauss points, and its axial slope (ng each).
+    gauss: Vec<f64>,
+    gauss_dy: Vec<f64>,
+    /// ∂p along the deflection (free DOFs).
+    rhs: Vec<f64>,
 }
 
 /// One mesh node of the last solved film, for pressure maps.
@@ -431,6 +448,14 @@ impl FilmSolver {
                     last_step: vec![0.0; m],
                     start: vec![0.0; m],
                     predicted: vec![0.0; m],
+                    rate_work: RateWork {
+                        slopes: Vec::with_capacity(ng),
+                        modal: vec![0.0; m],
+                        nodal: vec![0.0; n],
+                        gauss: vec![0.0; ng],
+                        gauss_dy: vec![0.0; ng],
+                        rhs: vec![0.0; system.dof_count()],
+                    },
                     kinematic_scale: {
                         let rate = p.clearance * SECANT_CRANK_SPEED_RAD_S;
                         let u = p.crank_radius * SECANT_CRANK_SPEED_RAD_S;
@@ -930,16 +955,97 @@ impl FilmSolver {
                 self.system.pressure_d_bottom(),
             ],
         );
-        let rates = [
+        let mut rates = [
             [jt.lateral_n, jb.lateral_n],
             [jt.moment_nm, jb.moment_nm],
             [jt.friction_n, jb.friction_n],
         ];
+        if let Some(mut ehd) = self.ehd.take() {
+            let correction = self.deflection_rate_loads(&mut ehd);
+            self.ehd = Some(ehd);
+            for (row, c) in rates.iter_mut().zip(correction) {
+                row[0] += c[0];
+                row[1] += c[1];
+            }
+        }
         if rates.iter().flatten().all(|v| v.is_finite()) {
             Ok(rates)
         } else {
             Err(SkirtError::NonFiniteResult)
         }
+    }
+}
+
+impl FilmSolver {
+    /// The part of d(load)/dė that comes through the deflection, (∂load/∂q)(dq/dė), for
+    /// the last solve of an elastic skirt [N·s/m, N·s; rows lateral, moment, friction]:
+    /// dq/dė from the tangent of the state (the last refresh, secant-updated), ∂load/∂q
+    /// along it by one back-substitution with the current factor per rate (cavitation
+    /// set held) plus the asperity pressure's change. The shear stress's own dependence
+    /// on h is left out (an iteration matrix needs no more). Zero without a tangent.
+    fn deflection_rate_loads(&mut self, ehd: &mut Ehd) -> [[f64; 2]; 3] {
+        let m = ehd.state.modal_m.len();
+        let mut out = [[0.0; 2]; 3];
+        if ehd.state.tangent.len() != m * KINEMATIC_INPUTS {
+            return out;
+        }
+        let k = self.last;
+        let RateWork {
+            slopes,
+            modal: v,
+            nodal: delta,
+            gauss: gd,
+            gauss_dy: gd_dy,
+            rhs,
+        } = &mut ehd.rate_work;
+        self.gauss_slopes(&k, &ehd.gauss_delta, &ehd.gauss_delta_dy, slopes);
+        let transfer = &ehd.transfer;
+        let g = self.gauss.clone();
+        let ng = g.y_m.len();
+        let (ap, mu_b) = (self.pin_height_m, self.boundary_friction);
+        let u = k.piston_velocity_m_s;
+        let sliding = u / u.hypot(SLIDING_SIGN_VELOCITY_M_S);
+        rhs.resize(self.system.dof_count(), 0.0);
+        for c in 0..2 {
+            for (x, row) in v
+                .iter_mut()
+                .zip(ehd.state.tangent.chunks_exact(KINEMATIC_INPUTS))
+            {
+                *x = row[2 + c];
+            }
+            transfer.to_nodes(v, delta);
+            transfer.at_gauss(delta, gd, gd_dy);
+            rhs.fill(0.0);
+            for gi in 0..ng {
+                if gd[gi] != 0.0 || gd_dy[gi] != 0.0 {
+                    self.add_gap_change(slopes, gi, gd[gi], gd_dy[gi], rhs);
+                }
+            }
+            self.system.solve_with_factor(rhs);
+            let [film] = pressure_loads(
+                &self.system,
+                &self.weights,
+                &self.poiseuille_weight,
+                &g.friction_lever_m,
+                [rhs],
+            );
+            let (mut lateral, mut moment, mut friction) =
+                (film.lateral_n, film.moment_nm, film.friction_n);
+            for gi in 0..ng {
+                let dpc = slopes[gi].contact * gd[gi];
+                if dpc != 0.0 {
+                    let dfx = -dpc * g.cos_alpha[gi];
+                    let dfy = -mu_b * sliding * dpc;
+                    lateral += dfx;
+                    moment += (g.y_m[gi] - ap) * dfx + g.friction_lever_m[gi] * dfy;
+                    friction += dfy;
+                }
+            }
+            out[0][c] = lateral;
+            out[1][c] = moment;
+            out[2][c] = friction;
+        }
+        out
     }
 }
 
@@ -1211,16 +1317,18 @@ impl FilmSolver {
         }
     }
 
-    /// Recomputes J = I − s Λ_m Φ_mᵀ (∂F/∂δ) Φ_m at the current iterate (the Reynolds
-    /// system holds its solution) and its LU factors: ∂p along mode k by one
-    /// back-substitution with the current factor (cavitation set held), the flow-factor
+    /// ∂(Gauss-point inputs)/∂h at every Gauss point for the state the Reynolds system
+    /// holds (its pressure and the deflection `ehd.gauss_delta`): the flow-factor
     /// slopes from the table's interpolant ([`FlowFactorTable::at_with_slopes`]), the
     /// asperity pressure's slope by a central difference.
-    fn refresh_jacobian(&mut self, k: &SkirtKinematics, ehd: &mut Ehd) -> Result<(), SkirtError> {
-        let transfer = ehd.transfer.clone();
-        let n_e = transfer.len();
-        let m_e = transfer.mode_count();
-        let g = self.gauss.clone();
+    fn gauss_slopes(
+        &self,
+        k: &SkirtKinematics,
+        gauss_delta: &[f64],
+        gauss_delta_dy: &[f64],
+        slopes: &mut Vec<GaussSlopes>,
+    ) {
+        let g = &*self.gauss;
         let ng = g.y_m.len();
         let (c, l, sigma) = (
             self.geometry.clearance_m,
@@ -1231,11 +1339,10 @@ impl FilmSolver {
         let inv_12mu = 1.0 / (12.0 * self.viscosity_pa_s);
         let u = k.piston_velocity_m_s;
         let de_dy = (k.e_bottom_m - k.e_top_m) / l;
-        let p = self.system.pressure().to_vec();
-        // ∂p/∂ė for the kinematic tangent below (this iterate's factor).
-        self.system.solve_rate_derivatives()?;
-        let mut slopes = vec![GaussSlopes::default(); ng];
-        let table = self.flow.clone();
+        let p = self.system.pressure();
+        slopes.clear();
+        slopes.resize(ng, GaussSlopes::default());
+        let table = &*self.flow;
         for (i, sl) in slopes.iter_mut().enumerate() {
             let (cos_a, y) = (g.cos_alpha[i], g.y_m[i]);
             let e = k.e_top_m + de_dy * y;
@@ -1243,13 +1350,12 @@ impl FilmSolver {
                 .liner
                 .as_ref()
                 .map_or((0.0, 0.0), |l| (l.deviation_m[i], l.slope[i]));
-            let h = c + g.profile_m[i] - e * cos_a + ehd.gauss_delta[i] + liner;
+            let h = c + g.profile_m[i] - e * cos_a + gauss_delta[i] + liner;
             let (ff, d) = table.at_with_slopes(h / sigma, self.vr_diff);
             let (dphi_x, dphi_c, dphi_s) = (d.phi_x / sigma, d.phi_c / sigma, d.phi_s / sigma);
             let frac = y / l;
             if h > h_floor {
-                let dh_dy =
-                    g.profile_slope[i] - de_dy * cos_a + ehd.gauss_delta_dy[i] - liner_slope;
+                let dh_dy = g.profile_slope[i] - de_dy * cos_a + gauss_delta_dy[i] - liner_slope;
                 sl.coefficient = (dphi_x * h * h * h + 3.0 * ff.phi_x * h * h) * inv_12mu;
                 sl.source = 0.5 * u * dphi_c * dh_dy
                     + dphi_c * (-cos_a) * ((1.0 - frac) * k.de_top_m_s + frac * k.de_bottom_m_s);
@@ -1273,6 +1379,26 @@ impl FilmSolver {
                 sl.kp[a] = (0..4).map(|b| t.stiffness[q][a][b] * pe[b]).sum();
             }
         }
+    }
+
+    /// Recomputes J = I − s Λ_m Φ_mᵀ (∂F/∂δ) Φ_m at the current iterate (the Reynolds
+    /// system holds its solution) and its LU factors: ∂p along mode k by one
+    /// back-substitution with the current factor (cavitation set held), the flow-factor
+    /// slopes from the table's interpolant ([`FlowFactorTable::at_with_slopes`]), the
+    /// asperity pressure's slope by a central difference.
+    fn refresh_jacobian(&mut self, k: &SkirtKinematics, ehd: &mut Ehd) -> Result<(), SkirtError> {
+        let transfer = ehd.transfer.clone();
+        let n_e = transfer.len();
+        let m_e = transfer.mode_count();
+        let g = self.gauss.clone();
+        let ng = g.y_m.len();
+        let l = self.geometry.length_m;
+        let u = k.piston_velocity_m_s;
+        let p = self.system.pressure().to_vec();
+        // ∂p/∂ė for the kinematic tangent below (this iterate's factor).
+        self.system.solve_rate_derivatives()?;
+        let mut slopes = Vec::new();
+        self.gauss_slopes(k, &ehd.gauss_delta, &ehd.gauss_delta_dy, &mut slopes);
         let n = self.system.dof_count();
         let mut rhs = vec![0.0; n];
         let mut dq = vec![0.0; ng];
@@ -1426,6 +1552,15 @@ impl FilmSolver {
             .collect();
         self.ehd = Some(ehd);
         r
+    }
+
+    /// The deflection part of the last call's rate derivatives
+    /// ([`Self::deflection_rate_loads`]).
+    pub(super) fn elastic_rate_correction(&mut self) -> [[f64; 2]; 3] {
+        let mut ehd = self.ehd.take().expect("elastic solver");
+        let c = self.deflection_rate_loads(&mut ehd);
+        self.ehd = Some(ehd);
+        c
     }
 
     /// The Jacobian J = I − s Λ_m Φ_mᵀ (∂F/∂δ) Φ_m at `k` and the given q (row-major).

@@ -1178,6 +1178,56 @@ mod elastic {
         assert!(s.elastic_stats().unwrap().residual_m <= s.elastic_tolerance_m());
     }
 
+    /// d(load)/dė of an elastic skirt is the total derivative: the quasi-static
+    /// deflection answers the squeeze pressure, which softens the film's damping. With
+    /// the tangent of a refresh at the converged state, the rates match central
+    /// differences of fully coupled solves, and the deflection part is no small
+    /// correction. The moment row leaves out the Couette shear's dependence on h.
+    #[test]
+    fn elastic_rate_derivatives_include_the_deflection_response() {
+        let mut p = Parameters::default();
+        p.tolerance = 1e-9;
+        let mut s = elastic_solver(&p, 1.0);
+        let k = loaded();
+        s.skirt_load(&k).unwrap();
+        let q = s.elastic_modal();
+        s.elastic_jacobian_at(&k, &q);
+        let rates = s.skirt_load(&k).unwrap().d_load_d_rates;
+        let through_deflection = s.elastic_rate_correction();
+        let set = s.cavitation_state();
+        for c in 0..2 {
+            let eps = 1e-4;
+            let (mut kp, mut km) = (k, k);
+            if c == 0 {
+                kp.de_top_m_s += eps;
+                km.de_top_m_s -= eps;
+            } else {
+                kp.de_bottom_m_s += eps;
+                km.de_bottom_m_s -= eps;
+            }
+            let lp = s.skirt_load(&kp).unwrap();
+            assert_eq!(s.cavitation_state(), set, "cavitation set changed");
+            let lm = s.skirt_load(&km).unwrap();
+            assert_eq!(s.cavitation_state(), set, "cavitation set changed");
+            let fd = [
+                (lp.lateral_force_n - lm.lateral_force_n) / (2.0 * eps),
+                (lp.moment_about_pin_nm - lm.moment_about_pin_nm) / (2.0 * eps),
+            ];
+            for r in 0..2 {
+                let err = (rates[r][c] - fd[r]).abs() / fd[r].abs();
+                let part = through_deflection[r][c].abs() / fd[r].abs();
+                println!(
+                    "rate {c} row {r}: analytic {:.6e} fd {:.6e} rel err {err:.2e}, deflection part {part:.3}",
+                    rates[r][c], fd[r]
+                );
+                // the moment row leaves out the shear stress's own change with h
+                let limit = [1e-4, 1e-2][r];
+                assert!(err < limit, "rate {c} row {r}: {err:.2e}");
+                assert!(part > 0.05, "rate {c} row {r}: deflection part {part:.3}");
+            }
+        }
+    }
+
     #[test]
     fn coupled_calls_without_a_jacobian_refresh_do_not_allocate() {
         let p = Parameters::default();
