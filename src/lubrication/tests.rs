@@ -1185,8 +1185,10 @@ mod elastic {
     /// correction. The moment row leaves out the Couette shear's dependence on h.
     #[test]
     fn elastic_rate_derivatives_include_the_deflection_response() {
-        let mut p = Parameters::default();
-        p.tolerance = 1e-9;
+        let p = Parameters {
+            tolerance: 1e-9,
+            ..Parameters::default()
+        };
         let mut s = elastic_solver(&p, 1.0);
         let k = loaded();
         s.skirt_load(&k).unwrap();
