@@ -405,17 +405,25 @@ fn stiffness(args: &StiffnessArgs) -> Result<(), String> {
     // The cost: rigid and elastic (s = 1) back to back, the first pair from the runs above.
     let unit = args.scales.iter().position(|&s| s == 1.0).map(|i| i + 1);
     let mut ratios = Vec::new();
+    let mut cpu_ratios = Vec::new();
+    let cpu_ratio =
+        |a: &RunResult, b: &RunResult| match (a.cpu_seconds_per_cycle, b.cpu_seconds_per_cycle) {
+            (Some(x), Some(y)) => Some(y / x),
+            _ => None,
+        };
     if let Some(i) = unit {
         ratios.push(runs[i].0.wall_s_per_cycle / runs[0].0.wall_s_per_cycle);
+        cpu_ratios.extend(cpu_ratio(&runs[0].1, &runs[i].1));
         for _ in 0..args.timing_pairs {
-            let (a, _) = run("rigid (timing)", &rigid_params, &gas, &options)?;
-            let (b, _) = run(
+            let (a, ra) = run("rigid (timing)", &rigid_params, &gas, &options)?;
+            let (b, rb) = run(
                 "elastic s = 1 (timing)",
                 &elastic_params(1.0)?,
                 &gas,
                 &options,
             )?;
             ratios.push(b.wall_s_per_cycle / a.wall_s_per_cycle);
+            cpu_ratios.extend(cpu_ratio(&ra, &rb));
         }
     }
     let figures: Vec<Figures> = runs.iter().map(|(f, _)| f.clone()).collect();
@@ -426,6 +434,19 @@ fn stiffness(args: &StiffnessArgs) -> Result<(), String> {
         println!(
             "\nelastic (s = 1) / rigid wall time per cycle, back to back: {} (median {:.2})",
             ratios
+                .iter()
+                .map(|r| format!("{r:.2}"))
+                .collect::<Vec<_>>()
+                .join(", "),
+            sorted[sorted.len() / 2]
+        );
+    }
+    if !cpu_ratios.is_empty() {
+        let mut sorted = cpu_ratios.clone();
+        sorted.sort_by(f64::total_cmp);
+        println!(
+            "elastic (s = 1) / rigid thread CPU time per cycle, back to back: {} (median {:.2})",
+            cpu_ratios
                 .iter()
                 .map(|r| format!("{r:.2}"))
                 .collect::<Vec<_>>()

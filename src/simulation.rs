@@ -103,6 +103,18 @@ pub struct RunResult {
     /// The model at the sample of largest |sideForce| in the last cycle (for the film
     /// pressure map), with that sample's index in `last_cycle`.
     pub peak_side_force: Option<(usize, PistonModel)>,
+    /// CPU time of the running thread per cycle [s] (Linux, `/proc/thread-self/schedstat`;
+    /// `None` elsewhere): unlike the wall time, hardly changed by other jobs on the
+    /// machine, so cost ratios measured on a busy machine use it.
+    pub cpu_seconds_per_cycle: Option<f64>,
+}
+
+/// CPU time the calling thread has run [s], from `/proc/thread-self/schedstat` (ns
+/// resolution); `None` where that file does not exist.
+pub fn thread_cpu_seconds() -> Option<f64> {
+    let text = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
+    let ns: f64 = text.split_whitespace().next()?.parse().ok()?;
+    Some(ns * 1e-9)
 }
 
 /// Samples of one cycle for this step (steps per 720°).
@@ -130,6 +142,7 @@ pub fn run_to_periodic(
     let dt = 4.0 * PI / n as f64 / options.crank_speed_rad_s;
     let clearance = params.clearance;
     let started = Instant::now();
+    let cpu_started = thread_cpu_seconds();
     let mut previous: Vec<Sample> = Vec::new();
     let mut cycles = 0;
     let mut periodic = false;
@@ -176,6 +189,10 @@ pub fn run_to_periodic(
         }
     }
     let wall = started.elapsed().as_secs_f64();
+    let cpu = match (cpu_started, thread_cpu_seconds()) {
+        (Some(a), Some(b)) => Some((b - a) / cycles.max(1) as f64),
+        _ => None,
+    };
     let last = previous;
     let summary = summarize_cycle(
         &last,
@@ -190,6 +207,7 @@ pub fn run_to_periodic(
         summary,
         model,
         peak_side_force: previous_peak.map(|(i, _, m)| (i, m)),
+        cpu_seconds_per_cycle: cpu,
     })
 }
 

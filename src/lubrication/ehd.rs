@@ -403,8 +403,12 @@ pub struct EhdState {
     /// [`Self::read`] until the solver fills it).
     pub deflection_m: Vec<f64>,
     /// J = I − s Λ_m Φ_mᵀ (∂F/∂δ) Φ_m of the last refresh (row-major, m × m), empty if
-    /// none yet.
-    pub jacobian: Vec<f64>,
+    /// none yet. Shared: it changes only at a refresh, so the copy of the state the
+    /// model saves before every step ([`FilmSolver::save_warm_start`]) costs no 8 m²
+    /// bytes.
+    ///
+    /// [`FilmSolver::save_warm_start`]: super::solver::FilmSolver::save_warm_start
+    pub jacobian: std::sync::Arc<Vec<f64>>,
     /// dq/dk = J⁻¹ s Λ_m Φ_mᵀ ∂F/∂k of the last refresh for the kinematics k = (e_t, e_b,
     /// ė_t, ė_b, u) (row-major, m × [`KINEMATIC_INPUTS`]), the predictor of the next
     /// call's start; empty with the Jacobian.
@@ -465,9 +469,9 @@ impl EhdState {
             None => return Err("elastic state truncated before the Jacobian flag".into()),
         };
         let (jacobian, tangent) = match flag {
-            0 => (Vec::new(), Vec::new()),
+            0 => (std::sync::Arc::default(), Vec::new()),
             1 => (
-                take_f64s(input, n * n, "the Jacobian")?,
+                std::sync::Arc::new(take_f64s(input, n * n, "the Jacobian")?),
                 take_f64s(input, n * KINEMATIC_INPUTS, "the tangent")?,
             ),
             b => {

@@ -1434,10 +1434,11 @@ impl FilmSolver {
         if !jac.iter().all(|v| v.is_finite()) {
             return Err(SkirtError::NonFiniteResult);
         }
-        ehd.state.jacobian.clear();
+        let mut rows = Vec::with_capacity(m_e * m_e);
         for r in 0..m_e {
-            ehd.state.jacobian.extend(jac.row(r).iter());
+            rows.extend(jac.row(r).iter());
         }
+        ehd.state.jacobian = Arc::new(rows);
         ehd.lu = lu_of(m_e, &ehd.state.jacobian);
         // The tangent dq/dk = J⁻¹ s Λ_m Φ_mᵀ ∂F/∂k for k = (e_t, e_b, ė_t, ė_b, u).
         let mut dfdk = DMatrix::<f64>::zeros(m_e, KINEMATIC_INPUTS);
@@ -1568,7 +1569,7 @@ impl FilmSolver {
         self.elastic_residual_at(k, q);
         let mut ehd = self.ehd.take().expect("elastic solver");
         self.refresh_jacobian(k, &mut ehd).expect("jacobian");
-        let j = ehd.state.jacobian.clone();
+        let j = ehd.state.jacobian.to_vec();
         self.ehd = Some(ehd);
         j
     }
