@@ -19,6 +19,7 @@ fn state(de: f64) -> SkirtKinematics {
         de_bottom_m_s: de,
         piston_velocity_m_s: 10.0,
         skirt_top_depth_m: 0.0,
+        time_s: 0.0,
     }
 }
 

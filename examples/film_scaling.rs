@@ -43,6 +43,7 @@ fn main() {
         de_bottom_m_s: 0.01,
         piston_velocity_m_s: 10.0,
         skirt_top_depth_m: 0.0,
+        time_s: 0.0,
     };
     let mut rows = Vec::new();
     let mut scale = 1;

@@ -767,6 +767,7 @@ const UNITS: &[UnitDef] = &[
     unit("kg.m2", 1, 2, 0, 0, &[]),
     unit("m", 0, 1, 0, 0, &[("mm", 1e3), ("um", 1e6)]),
     unit("m/s", 0, 1, -1, 0, &[]),
+    unit("m3/s", 0, 3, -1, 0, &[]),
     unit("m/s2", 0, 1, -2, 0, &[]),
     unit("rad", 0, 0, 0, 1, &[("deg", RAD_TO_DEG)]),
     unit("rad/s", 0, 0, -1, 1, &[("rpm", RAD_TO_RPM)]),

@@ -179,6 +179,8 @@ parameters! {
     compliance_scale: "complianceScale", Real, Fixed, "1", None, 1.0, [0.0, 1e3], "Multiplier on the skirt compliance matrix (stiffness studies; 0 = rigid)";
     compliance_modes: "complianceModes", Integer, Fixed, "1", None, 120.0, [0.0, 1e5], "Most compliant modes of the skirt compliance matrix kept in the elastic coupling (0 = all; all when the matrix has fewer; docs/elastic.md)";
     elastic_iteration_limit: "elasticIterationLimit", Integer, Fixed, "1", None, 40.0, [1.0, 1000.0], "Largest Newton iterations of one coupled film-deflection solve; a solve that needs more fails the step (fmi2Discard, the state kept at the last good time)";
+    cavitation_model: "cavitationModel", Integer, Fixed, "1", None, 0.0, [0.0, 1.0], "Film cavitation model: 0 = Reynolds (p >= 0, mass not conserved, cavitated zones shear as a full film), 1 = mass-conserving JFO (Elrod-Adams p-theta, Ausas et al. 2007; film fraction theta in the state, shear scaled by theta; docs/cavitation.md)";
+    oil_supply_thickness: "oilSupplyThickness", Real, Fixed, "m", Some("um"), 0.01, [0.0, 1.0], "Uniform liner oil film meeting the skirt's leading edge (with cavitationModel = 1): the inflow is min(oilSupplyThickness, gap) u/2; the default 10 mm exceeds every gap, i.e. fully flooded";
 }
 
 impl ParamSpec {
@@ -304,6 +306,11 @@ impl Parameters {
                 self.clearance, self.piston_radius
             )));
         }
+        if self.uses_jfo() && self.is_elastic() {
+            return Err(ParamError::Inconsistent(
+                "cavitationModel = 1 (mass-conserving) is not available with elasticSkirt = 1; use cavitationModel = 0".into(),
+            ));
+        }
         let nodes = (self.mesh_circumferential + 1.0) * (self.mesh_axial + 1.0);
         if nodes > 40_000.0 {
             return Err(ParamError::Inconsistent(format!(
@@ -326,6 +333,11 @@ impl Parameters {
     /// Whether the skirt is elastic (`elasticSkirt`).
     pub fn is_elastic(&self) -> bool {
         self.elastic_skirt != 0.0
+    }
+
+    /// Whether the film is the mass-conserving JFO model (`cavitationModel` = 1).
+    pub fn uses_jfo(&self) -> bool {
+        self.cavitation_model == 1.0
     }
 
     /// Elements along the skirt, as an integer.

@@ -24,6 +24,9 @@ pub struct SkirtKinematics {
     /// Depth of the skirt top edge below the cylinder deck [m], + toward the crank: where
     /// the skirt meets a liner-fixed bore distortion (z = depth + y'). Its rate is −u.
     pub skirt_top_depth_m: f64,
+    /// Time of the call [s]. A history-dependent film (the mass-conserving model) takes
+    /// its step Δt = t − t_committed from it; the Reynolds film ignores it.
+    pub time_s: f64,
 }
 
 /// Forces and moment of the skirt (film + asperity contact, both arcs) on the piston.
@@ -50,6 +53,12 @@ pub struct SkirtLoad {
     /// Jacobian of (lateral_force_n, moment_about_pin_nm, friction_force_n) with respect to
     /// (de_top_m_s, de_bottom_m_s), for the current cavitation set [N·s/m, N·s].
     pub d_load_d_rates: [[f64; 2]; 3],
+    /// Oil-filled (wetted) share of the skirt area, the area mean of the film fraction θ
+    /// [1]; 1 for the Reynolds film (which treats the whole gap as full).
+    pub oil_filled_fraction: f64,
+    /// Oil flow leaving the skirt through all its edges [m³/s] (mass-conserving film;
+    /// 0 for the Reynolds film, which does not compute it).
+    pub oil_outflow_m3_s: f64,
 }
 
 /// Why the skirt load could not be computed.
@@ -67,6 +76,9 @@ pub enum SkirtError {
     /// The result contained NaN or infinity.
     #[error("film solution is not finite")]
     NonFiniteResult,
+    /// The mass-conserving film could not be solved or committed.
+    #[error("mass-conserving film: {0}")]
+    Cavitation(String),
     /// The elastic skirt could not be set up.
     #[error("elastic skirt: {0}")]
     Elastic(String),
@@ -106,5 +118,28 @@ pub trait SkirtForceModel {
         kinematics: &SkirtKinematics,
     ) -> Result<[[f64; 2]; 3], SkirtError> {
         Ok(self.skirt_load(kinematics)?.d_load_d_rates)
+    }
+
+    /// The integrator accepted a step ending at `t_new_s` (called after the state's
+    /// projection, also for a tiny step that replaces the last history point, and once
+    /// for the initial point). The last call was the accepted load's; a history-dependent
+    /// model commits that solve as its new old state. Default: nothing to do.
+    fn accept_step(&mut self, t_new_s: f64) -> Result<(), SkirtError> {
+        let _ = t_new_s;
+        Ok(())
+    }
+
+    /// The load the integrator's linearisation at `kinematics` is taken about, when it
+    /// differs from the accepted load (a history-dependent model evaluated at its
+    /// committed time solves a different, steady problem there; the finite-difference
+    /// stiffness columns must be differenced against that problem's load). Called right
+    /// after [`Self::load_rate_derivatives`] at the same kinematics. Default: `None`
+    /// (the accepted load is the base).
+    fn linearisation_load(
+        &mut self,
+        kinematics: &SkirtKinematics,
+    ) -> Result<Option<SkirtLoad>, SkirtError> {
+        let _ = kinematics;
+        Ok(None)
     }
 }

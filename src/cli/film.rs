@@ -115,6 +115,7 @@ pub fn solve(args: &FilmArgs) -> Result<FilmReport, String> {
         de_bottom_m_s: args.de_bottom,
         piston_velocity_m_s: args.piston_velocity,
         skirt_top_depth_m: args.skirt_top_depth.unwrap_or(p.skirt_top_depth_at_tdc),
+        time_s: 0.0,
     };
     let start = Instant::now();
     let load = solver.skirt_load(&kinematics).map_err(|e| e.to_string())?;
@@ -174,6 +175,7 @@ mod tests {
                 de_bottom_m_s: a.de_bottom,
                 piston_velocity_m_s: a.piston_velocity,
                 skirt_top_depth_m: 0.0,
+                time_s: 0.0,
             })
             .unwrap();
         assert_eq!(r.side_force, -l.lateral_force_n);

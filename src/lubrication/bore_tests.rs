@@ -24,6 +24,7 @@ fn kin(e_t: f64, e_b: f64, de_t: f64, de_b: f64, u: f64, depth: f64) -> SkirtKin
         de_bottom_m_s: de_b,
         piston_velocity_m_s: u,
         skirt_top_depth_m: depth,
+        time_s: 0.0,
     }
 }
 

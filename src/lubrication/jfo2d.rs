@@ -1,5 +1,6 @@
 //! Mass-conserving (JFO, Elrod–Adams p–θ) cavitation on one tensor-grid patch (one
-//! skirt arc): the 2-D form of [`super::jfo`], not yet used by `FilmSolver`.
+//! skirt arc): the 2-D form of [`super::jfo`], used per arc by `FilmSolver` with
+//! `cavitationModel` = 1.
 //!
 //! Patch [0, lx] × [0, ly] with nodes (i, j), x = i Δx circumferential, y = j Δy along the
 //! sliding direction; the moving surface slides at u along +y. Finite volumes on the
@@ -25,6 +26,23 @@ use super::jfo::{call_inputs, positive, JfoError, TimeStep, MAX_PASSES};
 
 /// Relative switch tolerance (as in the 1-D solver).
 const SWITCH_TOL: f64 = 1e-12;
+
+/// θ in a restored state may lie outside [0, 1] by this much: the switch tolerance lets
+/// a cavitated θ reach 1 + 1e-12 and round-off can leave −1e-16.
+pub const THETA_STATE_SLACK: f64 = 1e-9;
+
+/// The state of one patch that changes later results ([`Jfo2d::save_state`]).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Jfo2dState {
+    /// θ at the nodes of the last solve [1].
+    pub theta: Vec<f64>,
+    /// Committed θ [1].
+    pub theta_old: Vec<f64>,
+    /// Committed content θh at the nodes [m].
+    pub content_old_m: Vec<f64>,
+    /// Partition of the last solve (true = pressurised), the warm start.
+    pub pressurised: Vec<bool>,
+}
 
 /// Balance and results of one patch solve.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -76,8 +94,11 @@ pub struct Jfo2d {
     content_old: Vec<f64>,
     /// Committed θ at the nodes [1].
     theta_old: Vec<f64>,
-    /// Gap rate ḣ at the nodes [m/s], if given ([`Jfo2d::set_gap_rate`]).
-    gap_rate: Option<Vec<f64>>,
+    /// Gap rate ḣ at the nodes [m/s], used when `use_rate` ([`Jfo2d::set_gap_rate`]).
+    gap_rate: Vec<f64>,
+    use_rate: bool,
+    /// Whether `band` holds the LU factors of the last successful solve's partition.
+    factored: bool,
     pressurised: Vec<bool>,
     /// Band of the system: row r holds columns r − w … r + w.
     band: Vec<f64>,
@@ -142,7 +163,9 @@ impl Jfo2d {
             theta: vec![0.0; nodes],
             content_old: vec![0.0; nodes],
             theta_old: vec![0.0; nodes],
-            gap_rate: None,
+            gap_rate: vec![0.0; nodes],
+            use_rate: false,
+            factored: false,
             pressurised: vec![false; nodes],
             band: vec![0.0; m * (2 * width + 1)],
             rhs: vec![0.0; m],
@@ -150,6 +173,16 @@ impl Jfo2d {
             node_of,
             width,
         })
+    }
+
+    /// Elements along x.
+    pub fn nx(&self) -> usize {
+        self.nx
+    }
+
+    /// Node spacing (Δx, Δy) [m].
+    pub fn spacing(&self) -> (f64, f64) {
+        (self.dx, self.dy)
     }
 
     /// Node index of (i, j).
@@ -225,23 +258,163 @@ impl Jfo2d {
     /// gap's change over the step. In a steady solve only pressurised nodes take ḣ.
     pub fn set_gap_rate(&mut self, rate: Option<&dyn Fn(f64, f64) -> f64>) -> Result<(), JfoError> {
         match rate {
-            None => self.gap_rate = None,
+            None => {
+                self.use_rate = false;
+                Ok(())
+            }
             Some(f) => {
-                let mut v = vec![0.0; self.gap.len()];
-                for (n, slot) in v.iter_mut().enumerate() {
-                    let (x, y) = self.node_xy(n);
-                    let r = f(x, y);
-                    if !r.is_finite() {
-                        return Err(JfoError::BadInput {
-                            what: "gap rate",
-                            value: r,
-                        });
-                    }
-                    *slot = r;
-                }
-                self.gap_rate = Some(v);
+                let nx1 = self.nx + 1;
+                let (dx, dy) = (self.dx, self.dy);
+                self.set_gap_rate_nodes(|n| f((n % nx1) as f64 * dx, (n / nx1) as f64 * dy))
             }
         }
+    }
+
+    /// As [`Jfo2d::set_gap_rate`] with ḣ given per node index (no allocation).
+    pub fn set_gap_rate_nodes(&mut self, rate: impl Fn(usize) -> f64) -> Result<(), JfoError> {
+        for (n, slot) in self.gap_rate.iter_mut().enumerate() {
+            let r = rate(n);
+            if !r.is_finite() {
+                self.use_rate = false;
+                return Err(JfoError::BadInput {
+                    what: "gap rate",
+                    value: r,
+                });
+            }
+            *slot = r;
+        }
+        self.use_rate = true;
+        Ok(())
+    }
+
+    /// Pressure change at the nodes [Pa per unit] for a change `rate(n)` of the gap rate
+    /// ḣ [m/s per unit] with the last successful solve's partition held (its factors are
+    /// reused: one forward and back substitution). `work` is resized as needed. This is
+    /// the squeeze damping ∂p/∂ḣ of that partition; without a gap rate (the content
+    /// form) ḣ does not enter and the change is zero.
+    pub fn pressure_rate_response(
+        &self,
+        rate: impl Fn(usize) -> f64,
+        dt: TimeStep,
+        work: &mut Vec<f64>,
+        dp: &mut [f64],
+    ) -> Result<(), JfoError> {
+        if !self.factored {
+            return Err(JfoError::Singular(usize::MAX));
+        }
+        if dp.len() != self.gap.len() {
+            return Err(JfoError::Length {
+                what: "pressure response",
+                got: dp.len(),
+                expected: self.gap.len(),
+            });
+        }
+        dp.fill(0.0);
+        if !self.use_rate {
+            return Ok(());
+        }
+        let area = self.dx * self.dy;
+        let steady = matches!(dt, TimeStep::Steady);
+        work.clear();
+        for &n in &self.node_of {
+            let b = if steady {
+                if self.pressurised[n] {
+                    -area * rate(n)
+                } else {
+                    0.0
+                }
+            } else {
+                -area * self.theta_old[n] * rate(n)
+            };
+            work.push(b);
+        }
+        self.substitute(work);
+        for (r, &n) in self.node_of.iter().enumerate() {
+            if self.pressurised[n] {
+                dp[n] = work[r];
+            }
+        }
+        Ok(())
+    }
+
+    /// Solves with the factors in `band` (as left by `factor_and_solve`), in place.
+    fn substitute(&self, rhs: &mut [f64]) {
+        let m = self.node_of.len();
+        let w = self.width;
+        let s = 2 * w + 1;
+        for k in 0..m {
+            let last = (k + w).min(m - 1);
+            for r in k + 1..=last {
+                let f = self.band[r * s + (k + w - r)];
+                if f != 0.0 {
+                    rhs[r] -= f * rhs[k];
+                }
+            }
+        }
+        for k in (0..m).rev() {
+            let last = (k + w).min(m - 1);
+            let mut v = rhs[k];
+            for c in k + 1..=last {
+                v -= self.band[k * s + (c + w - k)] * rhs[c];
+            }
+            rhs[k] = v / self.band[k * s + w];
+        }
+    }
+
+    /// Number of nodes (edges included).
+    pub fn node_count(&self) -> usize {
+        self.gap.len()
+    }
+
+    /// Copies the state that changes later results (θ, committed θ and content,
+    /// partition) into `out`, reusing its buffers.
+    pub fn save_state(&self, out: &mut Jfo2dState) {
+        out.theta.clone_from(&self.theta);
+        out.theta_old.clone_from(&self.theta_old);
+        out.content_old_m.clone_from(&self.content_old);
+        out.pressurised.clone_from(&self.pressurised);
+    }
+
+    /// Restores a state of [`Jfo2d::save_state`] from a patch of the same size; refuses
+    /// (changing nothing) wrong lengths, θ outside [0, 1] (by more than
+    /// [`THETA_STATE_SLACK`]) or non-finite, and negative or non-finite content.
+    pub fn restore_state(&mut self, s: &Jfo2dState) -> Result<(), JfoError> {
+        let n = self.gap.len();
+        for (what, len) in [
+            ("theta", s.theta.len()),
+            ("committed theta", s.theta_old.len()),
+            ("committed content", s.content_old_m.len()),
+            ("partition", s.pressurised.len()),
+        ] {
+            if len != n {
+                return Err(JfoError::Length {
+                    what,
+                    got: len,
+                    expected: n,
+                });
+            }
+        }
+        for &t in s.theta.iter().chain(&s.theta_old) {
+            if !(t.is_finite() && (-THETA_STATE_SLACK..=1.0 + THETA_STATE_SLACK).contains(&t)) {
+                return Err(JfoError::BadInput {
+                    what: "film fraction theta in the state (must be in [0, 1])",
+                    value: t,
+                });
+            }
+        }
+        for &c in &s.content_old_m {
+            if !(c.is_finite() && c >= 0.0) {
+                return Err(JfoError::BadInput {
+                    what: "committed film content in the state",
+                    value: c,
+                });
+            }
+        }
+        self.theta.clone_from(&s.theta);
+        self.theta_old.clone_from(&s.theta_old);
+        self.content_old.clone_from(&s.content_old_m);
+        self.pressurised.clone_from(&s.pressurised);
+        self.factored = false;
         Ok(())
     }
 
@@ -251,9 +424,10 @@ impl Jfo2d {
         if inv_dt == 0.0 {
             return 0.0;
         }
-        match &self.gap_rate {
-            None => self.content_old[n],
-            Some(rate) => self.theta_old[n] * (self.gap[n] - rate[n] / inv_dt),
+        if self.use_rate {
+            self.theta_old[n] * (self.gap[n] - self.gap_rate[n] / inv_dt)
+        } else {
+            self.content_old[n]
         }
     }
 
@@ -286,6 +460,7 @@ impl Jfo2d {
         step: TimeStep,
     ) -> Result<Jfo2dStep, JfoError> {
         let inv_dt = call_inputs(u_m_s, supply_m, step)?;
+        self.factored = false;
         let (nx, ny) = (self.nx, self.ny);
         // Edge θ: the leading edge's from the supply and its face gap, all others 0.
         for i in 0..=nx {
@@ -303,15 +478,6 @@ impl Jfo2d {
         }
         let half_u = 0.5 * u_m_s;
         for passes in 1..=MAX_PASSES {
-            // Without sliding a steady cavitated node has neither transport nor storage:
-            // its θ is undetermined (an empty matrix column). Refused, not guessed.
-            if inv_dt == 0.0 && half_u == 0.0 && self.node_of.iter().any(|&n| !self.pressurised[n])
-            {
-                return Err(JfoError::BadInput {
-                    what: "sliding speed of a steady solve with cavitation (use a time step)",
-                    value: u_m_s,
-                });
-            }
             self.assemble(half_u, inv_dt);
             self.factor_and_solve()?;
             let mut p_scale = 0.0f64;
@@ -339,6 +505,7 @@ impl Jfo2d {
                 }
             }
             if !moved {
+                self.factored = true;
                 return Ok(self.balance(half_u, inv_dt, passes));
             }
         }
@@ -353,11 +520,17 @@ impl Jfo2d {
         for r in 0..self.node_of.len() {
             let n = self.node_of[r];
             let (i, j) = (n % (nx + 1), n / (nx + 1));
+            // Without sliding a steady cavitated node has neither transport nor storage:
+            // the problem leaves its θ undetermined (p = 0 there whatever θ is), so it is
+            // held at the committed value (an identity row; no other row refers to it).
+            if inv_dt == 0.0 && half_u == 0.0 && !self.pressurised[n] {
+                self.add(r, r, 1.0);
+                self.rhs[r] = self.theta_old[n];
+                continue;
+            }
             let mut b = inv_dt * area * self.old_content(n, inv_dt);
-            if inv_dt == 0.0 && self.pressurised[n] {
-                if let Some(rate) = &self.gap_rate {
-                    b -= area * rate[n];
-                }
+            if inv_dt == 0.0 && self.pressurised[n] && self.use_rate {
+                b -= area * self.gap_rate[n];
             }
             // Neighbours with their face conductances: (node, conductance).
             let nbrs = [

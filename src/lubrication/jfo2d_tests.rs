@@ -411,6 +411,7 @@ fn skirt_arcs_fed_with_the_product_geometry_match_the_reynolds_film_solver() -> 
         de_bottom_m_s: 0.0,
         piston_velocity_m_s: 10.0,
         skirt_top_depth_m: 0.0,
+        time_s: 0.0,
     };
     for scale in [1usize, 4] {
         let d = Parameters::default();

@@ -14,8 +14,8 @@
 //! - `forces`: force balance on the skirt (signs derived in its module docs).
 //! - `solver`: `FilmSolver`, its rate Jacobian, pressure-map access and state bytes.
 //! - `jfo`: mass-conserving (Elrod–Adams p–θ) cavitation, 1-D finite-volume solver
-//!   (not yet used by `FilmSolver`; `docs/cavitation.md`); `jfo2d` the same on one
-//!   tensor-grid patch (one skirt arc), also not yet wired.
+//!   (`docs/cavitation.md`); `jfo2d` the same on one tensor-grid patch (one skirt arc);
+//!   `jfo_film` both arcs inside `FilmSolver` with `cavitationModel` = 1.
 //!
 //! Signs at the boundary (DESIGN.md §2): e > 0 and ė > 0 toward the major thrust side
 //! (α = 0); a film pressure on the thrust arc pushes the piston toward −x, so the
@@ -33,6 +33,7 @@ pub mod flow_factors;
 pub mod forces;
 pub mod jfo;
 pub mod jfo2d;
+pub mod jfo_film;
 pub mod mesh;
 pub mod reynolds;
 mod reynolds_sparse;

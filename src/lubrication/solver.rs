@@ -36,6 +36,7 @@ use super::ehd::{
 use super::film::{SkirtGeometry, FILM_FLOOR_RATIO};
 use super::flow_factors::FlowFactorTable;
 use super::forces::{pressure_loads, PressureWeights};
+use super::jfo_film::{FilmInputs, JfoBalance, JfoFilm, JfoWarmStart};
 use super::mesh::{Mesh, NO_DOF};
 use super::reynolds::{GaussInputs, ReynoldsSystem, SolveStats};
 use crate::elastic::compliance::Compliance;
@@ -80,6 +81,9 @@ pub enum FilmStateError {
     /// The elastic part of the state is malformed.
     #[error("{0}")]
     Elastic(String),
+    /// The mass-conserving film's part of the state is malformed.
+    #[error("{0}")]
+    Cavitation(String),
 }
 
 /// The state of a film solver that changes future results: the warm-start cavitation
@@ -90,16 +94,23 @@ pub struct FilmWarmStart {
     pub cavitation: Vec<bool>,
     /// The elastic coupling's state (None for a rigid skirt).
     pub elastic: Option<EhdState>,
+    /// The mass-conserving film's state: θ, committed content and time, partition
+    /// (None with `cavitationModel` = 0).
+    pub jfo: Option<JfoWarmStart>,
 }
 
 impl FilmWarmStart {
     /// Appends the state as bytes: u64 little-endian count, one byte 0/1 per unknown,
-    /// then the elastic state if any ([`EhdState::write`]).
+    /// then the elastic state if any ([`EhdState::write`]), then the mass-conserving
+    /// film's state if any ([`JfoWarmStart::write_bytes`]).
     pub fn write_bytes(&self, out: &mut Vec<u8>) {
         out.extend_from_slice(&(self.cavitation.len() as u64).to_le_bytes());
         out.extend(self.cavitation.iter().map(|&b| b as u8));
         if let Some(e) = &self.elastic {
             e.write(out);
+        }
+        if let Some(j) = &self.jfo {
+            j.write_bytes(out);
         }
     }
 }
@@ -306,6 +317,11 @@ pub struct FilmSolver {
     ehd: Option<Ehd>,
     /// A distorted bore, if any.
     liner: Option<LinerField>,
+    /// The mass-conserving film (`cavitationModel` = 1), if chosen.
+    jfo: Option<Box<JfoFilm>>,
+    /// Couette shear force along +y of each Gauss point of the last evaluation [N]
+    /// (scaled by θ in the mass-conserving film).
+    couette_shear: Vec<f64>,
 }
 
 impl FilmSolver {
@@ -394,6 +410,22 @@ impl FilmSolver {
         let weights = PressureWeights::new(&mesh, &system, p.piston_radius, p.pin_height);
         let sigma = p.composite_roughness();
         let vr_diff = (p.roughness_piston.powi(2) - p.roughness_liner.powi(2)) / (sigma * sigma);
+        let jfo = if p.uses_jfo() {
+            if elastic.is_some() {
+                return Err(SkirtError::Cavitation(
+                    "cavitationModel = 1 is not available with an elastic skirt".into(),
+                ));
+            }
+            Some(Box::new(JfoFilm::new(
+                &mesh,
+                &system,
+                p.piston_radius,
+                p.skirt_length,
+                p.oil_supply_thickness,
+            )?))
+        } else {
+            None
+        };
         let ehd = match elastic {
             None => None,
             Some(el) => {
@@ -459,6 +491,8 @@ impl FilmSolver {
             flow: Arc::new(FlowFactorTable::new()),
             ehd,
             liner,
+            jfo,
+            couette_shear: vec![0.0; ng],
             mesh: Arc::new(mesh),
         })
     }
@@ -469,6 +503,9 @@ impl FilmSolver {
         if viscosity_pa_s.is_finite() && viscosity_pa_s > 0.0 {
             if viscosity_pa_s != self.viscosity_pa_s {
                 self.factor_valid = false;
+                if let Some(j) = self.jfo.as_mut() {
+                    j.forget_last();
+                }
             }
             self.viscosity_pa_s = viscosity_pa_s;
             Ok(())
@@ -530,6 +567,11 @@ impl FilmSolver {
         FilmWarmStart {
             cavitation: self.system.cavitated().to_vec(),
             elastic: self.ehd.as_ref().map(|e| e.state.clone()),
+            jfo: self.jfo.as_ref().map(|j| {
+                let mut w = JfoWarmStart::default();
+                j.save(&mut w);
+                w
+            }),
         }
     }
 
@@ -541,6 +583,15 @@ impl FilmSolver {
             (None, e) => *e = None,
             (Some(ehd), Some(e)) => e.clone_from(&ehd.state),
             (Some(ehd), e) => *e = Some(ehd.state.clone()),
+        }
+        match (&self.jfo, &mut out.jfo) {
+            (None, w) => *w = None,
+            (Some(j), Some(w)) => j.save(w),
+            (Some(j), w) => {
+                let mut n = JfoWarmStart::default();
+                j.save(&mut n);
+                *w = Some(n);
+            }
         }
     }
 
@@ -561,7 +612,25 @@ impl FilmSolver {
                 ))
             }
         }
+        match (&self.jfo, &w.jfo) {
+            (None, None) => {}
+            (Some(j), Some(s)) => j.check(s).map_err(FilmStateError::Cavitation)?,
+            _ => {
+                return Err(FilmStateError::Cavitation(
+                    "film fraction state does not fit this solver's cavitation model".into(),
+                ))
+            }
+        }
+        if self.system.dof_count() != w.cavitation.len() {
+            return Err(FilmStateError::WrongSize {
+                expected: self.system.dof_count(),
+                found: w.cavitation.len() as u64,
+            });
+        }
         self.set_cavitation_state(&w.cavitation)?;
+        if let (Some(j), Some(s)) = (self.jfo.as_mut(), &w.jfo) {
+            j.restore(s).map_err(FilmStateError::Cavitation)?;
+        }
         if let (Some(ehd), Some(e)) = (self.ehd.as_mut(), &w.elastic) {
             if ehd.state != *e {
                 ehd.state.clone_from(e);
@@ -615,9 +684,17 @@ impl FilmSolver {
                     .map_err(FilmStateError::Elastic)?,
             ),
         };
+        let jfo = match &self.jfo {
+            None => None,
+            Some(j) => Some(
+                JfoWarmStart::read_bytes(&j.nodes_per_arc(), &mut rest)
+                    .map_err(FilmStateError::Cavitation)?,
+            ),
+        };
         self.set_warm_start(&FilmWarmStart {
             cavitation,
             elastic,
+            jfo,
         })?;
         *input = rest;
         Ok(())
@@ -799,6 +876,7 @@ impl FilmSolver {
             // Couette shear and asperity friction along +y on the piston.
             let dfy_v = -u * mu * (ff.phi_f + ff.phi_fs) / hr * w;
             let dfy_c = -self.boundary_friction * sliding * pc;
+            self.couette_shear[i] = dfy_v;
             out.friction_viscous_n += dfy_v;
             out.friction_contact_n += dfy_c;
             out.moment_nm += lever[i] * (dfy_v + dfy_c);
@@ -817,9 +895,31 @@ fn check_input(v: f64, name: &'static str) -> Result<(), SkirtError> {
 
 impl SkirtForceModel for FilmSolver {
     fn skirt_load(&mut self, k: &SkirtKinematics) -> Result<SkirtLoad, SkirtError> {
+        if self.jfo.is_some() {
+            let mut load = self.load_jfo(k)?;
+            load.d_load_d_rates = self.jfo_rates(k)?;
+            return Ok(load);
+        }
         let mut load = self.load(k)?;
         load.d_load_d_rates = self.rates_of_last_solve()?;
         Ok(load)
+    }
+
+    fn accept_step(&mut self, t_new_s: f64) -> Result<(), SkirtError> {
+        match self.jfo.as_mut() {
+            Some(j) => j.accept(t_new_s),
+            None => Ok(()),
+        }
+    }
+
+    fn linearisation_load(&mut self, k: &SkirtKinematics) -> Result<Option<SkirtLoad>, SkirtError> {
+        match &self.jfo {
+            None => Ok(None),
+            Some(j) => match j.last_load_at(k) {
+                Some(l) => Ok(Some(l)),
+                None => self.load_jfo(k).map(Some),
+            },
+        }
     }
 
     fn skirt_load_without_rates(&mut self, k: &SkirtKinematics) -> Result<SkirtLoad, SkirtError> {
@@ -827,6 +927,12 @@ impl SkirtForceModel for FilmSolver {
     }
 
     fn load_rate_derivatives(&mut self, k: &SkirtKinematics) -> Result<[[f64; 2]; 3], SkirtError> {
+        if let Some(j) = &self.jfo {
+            if j.last_load_at(k).is_none() {
+                self.load_jfo(k)?;
+            }
+            return self.jfo_rates(k);
+        }
         if self.factor_valid && self.last == *k {
             self.rates_of_last_solve()
         } else {
@@ -839,6 +945,9 @@ impl FilmSolver {
     /// The load at `k` with `d_load_d_rates` left zero; on success the Reynolds system
     /// holds this solve's factor (`factor_valid`).
     fn load(&mut self, k: &SkirtKinematics) -> Result<SkirtLoad, SkirtError> {
+        if self.jfo.is_some() {
+            return self.load_jfo(k);
+        }
         check_input(k.e_top_m, "e_top_m")?;
         check_input(k.e_bottom_m, "e_bottom_m")?;
         check_input(k.de_top_m_s, "de_top_m_s")?;
@@ -885,6 +994,8 @@ impl FilmSolver {
             cavitated_fraction: stats.cavitated as f64 / free as f64,
             max_skirt_deformation_m: self.ehd.as_ref().map_or(0.0, |e| e.stats.max_deflection_m),
             d_load_d_rates: [[0.0; 2]; 3],
+            oil_filled_fraction: 1.0,
+            oil_outflow_m3_s: 0.0,
         };
         let finite = [
             load.lateral_force_n,
@@ -929,6 +1040,154 @@ impl FilmSolver {
         } else {
             Err(SkirtError::NonFiniteResult)
         }
+    }
+}
+
+impl FilmSolver {
+    /// The mass-conserving film's load at `k` (`d_load_d_rates` left zero): Gauss-point
+    /// film and contact as for Reynolds, the p–θ problem on both arcs
+    /// ([`JfoFilm::solve`]), the pressure integrated with the FEM's weights, the
+    /// Couette shear of each Gauss point scaled by its θ.
+    fn load_jfo(&mut self, k: &SkirtKinematics) -> Result<SkirtLoad, SkirtError> {
+        check_input(k.e_top_m, "e_top_m")?;
+        check_input(k.e_bottom_m, "e_bottom_m")?;
+        check_input(k.de_top_m_s, "de_top_m_s")?;
+        check_input(k.de_bottom_m_s, "de_bottom_m_s")?;
+        check_input(k.piston_velocity_m_s, "piston_velocity_m_s")?;
+        check_input(k.skirt_top_depth_m, "skirt_top_depth_m")?;
+        check_input(k.time_s, "time_s")?;
+        self.factor_valid = false;
+        self.last = *k;
+        let free_load = self.evaluate_gauss_points(k, None);
+        let Some(mut jfo) = self.jfo.take() else {
+            return Err(SkirtError::Cavitation("no mass-conserving film".into()));
+        };
+        let inputs = FilmInputs {
+            geometry: &self.geometry,
+            flow: &self.flow,
+            sigma_m: self.sigma_m,
+            vr_diff: self.vr_diff,
+            viscosity_pa_s: self.viscosity_pa_s,
+            floor_m: FILM_FLOOR_RATIO * self.sigma_m,
+        };
+        let solved = jfo.solve(k, &inputs);
+        let r = solved.map(|(step, balance, max_p)| {
+            let g = &*self.gauss;
+            let [film] = pressure_loads(
+                &self.system,
+                &self.weights,
+                &self.poiseuille_weight,
+                &g.friction_lever_m,
+                [&jfo.pressure],
+            );
+            let u = k.piston_velocity_m_s;
+            let (mut shear, mut shear_moment, mut wet, mut area) = (0.0, 0.0, 0.0, 0.0);
+            for (gi, &s) in self.couette_shear.iter().enumerate() {
+                let theta = jfo.theta_at_gauss(gi, u);
+                shear += theta * s;
+                shear_moment += g.friction_lever_m[gi] * (1.0 - theta) * s;
+                wet += theta * g.weight_m2[gi];
+                area += g.weight_m2[gi];
+            }
+            let load = SkirtLoad {
+                lateral_force_n: film.lateral_n + free_load.lateral_n,
+                lateral_contact_force_n: free_load.lateral_n,
+                friction_force_n: film.friction_n + shear + free_load.friction_contact_n,
+                friction_contact_force_n: free_load.friction_contact_n,
+                moment_about_pin_nm: film.moment_nm + free_load.moment_nm - shear_moment,
+                min_film_thickness_m: self.geometry.min_thickness_m(
+                    k.e_top_m,
+                    k.e_bottom_m,
+                    k.skirt_top_depth_m,
+                ),
+                max_film_pressure_pa: max_p,
+                cavitated_fraction: jfo.cavitated_fraction(),
+                max_skirt_deformation_m: 0.0,
+                d_load_d_rates: [[0.0; 2]; 3],
+                oil_filled_fraction: wet / area,
+                oil_outflow_m3_s: balance.outflow_m3_s,
+            };
+            (step, balance, load)
+        });
+        let out = match r {
+            Ok((step, balance, load)) => {
+                let finite = [
+                    load.lateral_force_n,
+                    load.friction_force_n,
+                    load.moment_about_pin_nm,
+                    load.min_film_thickness_m,
+                    load.max_film_pressure_pa,
+                    load.oil_filled_fraction,
+                    load.oil_outflow_m3_s,
+                ]
+                .iter()
+                .all(|v| v.is_finite());
+                if finite {
+                    jfo.record(k, step, balance, load);
+                    Ok(load)
+                } else {
+                    Err(SkirtError::NonFiniteResult)
+                }
+            }
+            Err(e) => Err(e),
+        };
+        self.jfo = Some(jfo);
+        out
+    }
+
+    /// `d_load_d_rates` of the mass-conserving film's last solve at `k` (its partition
+    /// and factors held): ∂p/∂ė by substitution, integrated like the pressure. Zero for
+    /// a transient solve (its squeeze is the gap change over the step).
+    fn jfo_rates(&mut self, k: &SkirtKinematics) -> Result<[[f64; 2]; 3], SkirtError> {
+        let Some(mut jfo) = self.jfo.take() else {
+            return Err(SkirtError::Cavitation("no mass-conserving film".into()));
+        };
+        let inputs = FilmInputs {
+            geometry: &self.geometry,
+            flow: &self.flow,
+            sigma_m: self.sigma_m,
+            vr_diff: self.vr_diff,
+            viscosity_pa_s: self.viscosity_pa_s,
+            floor_m: FILM_FLOOR_RATIO * self.sigma_m,
+        };
+        let r = jfo.rate_responses(k, &inputs).map(|()| {
+            let g = &*self.gauss;
+            let [jt, jb] = pressure_loads(
+                &self.system,
+                &self.weights,
+                &self.poiseuille_weight,
+                &g.friction_lever_m,
+                [&jfo.dp_top, &jfo.dp_bottom],
+            );
+            [
+                [jt.lateral_n, jb.lateral_n],
+                [jt.moment_nm, jb.moment_nm],
+                [jt.friction_n, jb.friction_n],
+            ]
+        });
+        self.jfo = Some(jfo);
+        let rates = r?;
+        if rates.iter().flatten().all(|v| v.is_finite()) {
+            Ok(rates)
+        } else {
+            Err(SkirtError::NonFiniteResult)
+        }
+    }
+
+    /// Whether the film is the mass-conserving one (`cavitationModel` = 1).
+    pub fn is_mass_conserving(&self) -> bool {
+        self.jfo.is_some()
+    }
+
+    /// Mass balance of the mass-conserving film's last committed solve (None for
+    /// Reynolds).
+    pub fn committed_balance(&self) -> Option<JfoBalance> {
+        self.jfo.as_ref().map(|j| j.committed_balance())
+    }
+
+    /// Mass balance of the mass-conserving film's last solve (None for Reynolds).
+    pub fn last_balance(&self) -> Option<JfoBalance> {
+        self.jfo.as_ref().map(|j| j.last_balance())
     }
 }
 
@@ -1419,6 +1678,7 @@ mod tests {
             de_bottom_m_s: -0.004,
             piston_velocity_m_s: 10.0,
             skirt_top_depth_m: 0.0,
+            time_s: 0.0,
         };
         let mut full = FilmSolver::new(&p).unwrap();
         let mut lazy = full.clone();

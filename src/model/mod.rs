@@ -96,6 +96,8 @@ pub struct Outputs {
     pub main_bearing_force_x_n: f64,
     pub main_bearing_force_y_n: f64,
     pub max_skirt_deformation_m: f64,
+    pub oil_filled_fraction: f64,
+    pub oil_outflow_m3_s: f64,
 }
 
 impl Outputs {
@@ -132,6 +134,8 @@ impl Outputs {
             OutputId::MainBearingForceX => &mut self.main_bearing_force_x_n,
             OutputId::MainBearingForceY => &mut self.main_bearing_force_y_n,
             OutputId::MaxSkirtDeformation => &mut self.max_skirt_deformation_m,
+            OutputId::OilFilledFraction => &mut self.oil_filled_fraction,
+            OutputId::OilOutflow => &mut self.oil_outflow_m3_s,
         }
     }
 }
@@ -363,7 +367,9 @@ impl PistonModel {
     /// film thickness on both arcs, for pressure maps.
     pub fn film_field(&self) -> Result<Vec<FilmNode>, ModelError> {
         let st = self.multibody.state();
-        let kin = skirt_kinematics(self.multibody.config(), &st.q(), &st.v());
+        let mut kin = skirt_kinematics(self.multibody.config(), &st.q(), &st.v());
+        // At the model time: the mass-conserving film solves its steady problem there.
+        kin.time_s = st.time_s;
         let mut film = self.film.clone();
         film.skirt_load(&kin).map_err(|e| ModelError::StepFailed {
             time_s: self.time(),
@@ -489,11 +495,15 @@ impl PistonModel {
             main_bearing_force_x_n: m.main_bearing_force_x_n,
             main_bearing_force_y_n: m.main_bearing_force_y_n,
             max_skirt_deformation_m: load.max_skirt_deformation_m,
+            oil_filled_fraction: load.oil_filled_fraction,
+            oil_outflow_m3_s: load.oil_outflow_m3_s,
         };
     }
 }
 
-const SNAPSHOT_VERSION: u32 = 1;
+/// 2: the multibody state carries the call time in its kinematics and the film fraction
+/// outputs in its load; the film state carries the mass-conserving film's θ.
+const SNAPSHOT_VERSION: u32 = 2;
 
 fn integration_error(t0: f64, e: IntegrationError) -> ModelError {
     match e {

@@ -96,6 +96,8 @@ pub enum OutputId {
     MainBearingForceX,
     MainBearingForceY,
     MaxSkirtDeformation,
+    OilFilledFraction,
+    OilOutflow,
 }
 
 impl OutputId {
@@ -243,6 +245,10 @@ pub const SIGNALS: &[Variable] = &[
         "Force of the crank on the main bearing, y component", OutputId::MainBearingForceY),
     output("maxSkirtDeformation", 29, "m", Some("um"),
         "Largest radial deflection of the elastic skirt over its EHD nodes (0 when elasticSkirt is false)", OutputId::MaxSkirtDeformation),
+    output("oilFilledFraction", 30, "1", None,
+        "Wetted share of the skirt area: the area mean of the film fraction theta (cavitationModel = 1); 1 with cavitationModel = 0, whose Reynolds film treats the whole gap as full", OutputId::OilFilledFraction),
+    output("oilOutflow", 31, "m3/s", None,
+        "Oil flow leaving the skirt film through all its edges (cavitationModel = 1; 0 with cavitationModel = 0, which does not compute it)", OutputId::OilOutflow),
 ];
 
 /// Value reference of the first String parameter (between the outputs and

@@ -53,6 +53,7 @@ pub fn skirt_kinematics(cfg: &MechanismConfig, q: &[f64; NQ], v: &[f64; NQ]) -> 
         de_bottom_m_s: deb,
         piston_velocity_m_s: v[PISTON + 1],
         skirt_top_depth_m: cfg.deck_height_m() - body_point(q, PISTON, top)[1],
+        time_s: 0.0,
     }
 }
 
@@ -194,6 +195,8 @@ impl SkirtForceModel for SpringDamperSkirt {
             cavitated_fraction: 0.0,
             max_skirt_deformation_m: 0.0,
             d_load_d_rates: [[-c, -c], [-arm_t * c, -arm_b * c], [0.0, 0.0]],
+            oil_filled_fraction: 1.0,
+            oil_outflow_m3_s: 0.0,
         })
     }
 }

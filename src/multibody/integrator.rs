@@ -267,7 +267,8 @@ impl<'a> Stepper<'a> {
             return Err(Fail::NonFinite);
         }
         let (q, v) = split(y);
-        let kin = skirt_kinematics(self.cfg, &q, &v);
+        let mut kin = skirt_kinematics(self.cfg, &q, &v);
+        kin.time_s = t;
         self.st.force_evaluations += 1;
         // d_load_d_rates are only needed when J is rebuilt (`refresh_jacobian` asks
         // for them then), so most calls skip their two back-substitutions.
@@ -318,6 +319,11 @@ impl<'a> Stepper<'a> {
         self.st.load_valid = true;
         if self.st.history_len == 0 {
             self.st.start_derivative = Some(e.f);
+            // The initial point: a history-dependent film takes it as its first
+            // committed state (a no-op for a film that has one at this time already).
+            self.skirt
+                .accept_step(self.st.time_s)
+                .map_err(Fail::Skirt)?;
         }
         Ok(())
     }
@@ -330,13 +336,18 @@ impl<'a> Stepper<'a> {
             JacobianKind::Full
         };
         let base = self.st.load_kinematics;
-        let base_load = load_vector(&self.st.load);
         // The damping of the base load, before any other call: the skirt model then
         // still holds the solve at `base` (the last call on the accepted trajectory).
         let rates = self
             .skirt
             .load_rate_derivatives(&base)
             .map_err(Fail::Skirt)?;
+        // A history-dependent film linearises about its own (steady) solve at `base`
+        // (`SkirtForceModel::linearisation_load`); otherwise the accepted load.
+        let base_load = match self.skirt.linearisation_load(&base).map_err(Fail::Skirt)? {
+            Some(l) => load_vector(&l),
+            None => load_vector(&self.st.load),
+        };
         if rates.iter().flatten().any(|x| !x.is_finite()) {
             return Err(Fail::Skirt(SkirtError::NonFiniteResult));
         }
@@ -699,6 +710,14 @@ impl<'a> Stepper<'a> {
             }
         }
         if accepted {
+            let y_new = if self.cfg.project_constraints {
+                project_state(self.cfg, &y_it, &self.call.driver(t_new)).unwrap_or(y_it)
+            } else {
+                y_it
+            };
+            // After the projection, before any state changes: a failure leaves the step
+            // unaccepted. The film's last call was this step's load (`last`).
+            self.skirt.accept_step(t_new).map_err(Fail::Skirt)?;
             // Friction work, trapezoidal over the step.
             let p_old = (self.st.load.friction_force_n * y0[NQ + PISTON + 1]).abs();
             let p_new = (last.load.friction_force_n * y_it[NQ + PISTON + 1]).abs();
@@ -718,11 +737,7 @@ impl<'a> Stepper<'a> {
                 self.st.history_len = (n_hist + 1).min(MAX_HISTORY);
             }
             self.st.start_derivative = None;
-            self.st.y = if self.cfg.project_constraints {
-                project_state(self.cfg, &y_it, &self.call.driver(t_new)).unwrap_or(y_it)
-            } else {
-                y_it
-            };
+            self.st.y = y_new;
             self.st.time_s = t_new;
             self.st.load = last.load;
             self.st.load_kinematics = last.kin;

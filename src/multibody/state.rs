@@ -17,7 +17,7 @@ use thiserror::Error;
 /// Magic bytes at the start of a serialized state.
 pub const STATE_MAGIC: [u8; 4] = *b"PMBS";
 /// Version of the byte layout.
-pub const STATE_VERSION: u32 = 2;
+pub const STATE_VERSION: u32 = 3;
 
 /// Why a state blob was refused (the state is left unchanged).
 #[derive(Debug, Clone, PartialEq, Error)]
@@ -307,11 +307,12 @@ fn write_kinematics(w: &mut Writer<'_>, k: &SkirtKinematics) {
         k.de_bottom_m_s,
         k.piston_velocity_m_s,
         k.skirt_top_depth_m,
+        k.time_s,
     ]);
 }
 
 fn read_kinematics(r: &mut Reader<'_>) -> Result<SkirtKinematics, StateError> {
-    let a = r.arr::<6>()?;
+    let a = r.arr::<7>()?;
     Ok(SkirtKinematics {
         e_top_m: a[0],
         e_bottom_m: a[1],
@@ -319,6 +320,7 @@ fn read_kinematics(r: &mut Reader<'_>) -> Result<SkirtKinematics, StateError> {
         de_bottom_m_s: a[3],
         piston_velocity_m_s: a[4],
         skirt_top_depth_m: a[5],
+        time_s: a[6],
     })
 }
 
@@ -333,6 +335,8 @@ fn write_load(w: &mut Writer<'_>, l: &SkirtLoad) {
         l.max_film_pressure_pa,
         l.cavitated_fraction,
         l.max_skirt_deformation_m,
+        l.oil_filled_fraction,
+        l.oil_outflow_m3_s,
     ]);
     for row in &l.d_load_d_rates {
         w.fs(row);
@@ -340,7 +344,7 @@ fn write_load(w: &mut Writer<'_>, l: &SkirtLoad) {
 }
 
 fn read_load(r: &mut Reader<'_>) -> Result<SkirtLoad, StateError> {
-    let a = r.arr::<9>()?;
+    let a = r.arr::<11>()?;
     Ok(SkirtLoad {
         lateral_force_n: a[0],
         lateral_contact_force_n: a[1],
@@ -351,6 +355,8 @@ fn read_load(r: &mut Reader<'_>) -> Result<SkirtLoad, StateError> {
         max_film_pressure_pa: a[6],
         cavitated_fraction: a[7],
         max_skirt_deformation_m: a[8],
+        oil_filled_fraction: a[9],
+        oil_outflow_m3_s: a[10],
         d_load_d_rates: [r.arr::<2>()?, r.arr::<2>()?, r.arr::<2>()?],
     })
 }

@@ -1,0 +1,607 @@
+//! The mass-conserving film of `FilmSolver` (`cavitationModel` = 1): one [`Jfo2d`]
+//! patch per skirt arc on the FEM mesh's nodes, fed with the same gap and pressure-flow
+//! coefficient as the Reynolds solve, with its committed state (θ, content, time) and
+//! the bookkeeping the integrator's accept hook needs (`docs/cavitation.md`, "Coupling
+//! with the integrator").
+//!
+//! Time: a call at t takes Δt = t − t_committed. Δt > 0 is a backward-Euler step from
+//! the committed content (the content form: the squeeze is the gap change over the step,
+//! h(e_{n+1}) − h(e_n), so the step balances mass to round-off; ė does not enter).
+//!
+//! Δt = 0 (a call at the committed time: the integrator's Jacobian base and its
+//! finite-difference columns, a film map; and every call before the first commit, from
+//! a full film) is solved in the rate form with the instantaneous gap rate
+//! ḣ = −ė(y') cos α − u ∂Δr/∂z over a reference step Δt_ref (the last committed step,
+//! [`DEFAULT_REFERENCE_STEP_S`] before there is one): ∂(θh)/∂t ≈ h (θ − θ_c)/Δt_ref +
+//! θ_c ḣ. In a full film this is the Reynolds squeeze ḣ whatever Δt_ref, so the load's
+//! dependence on ė is the squeeze damping of the pressurised zone, analytic for the
+//! held partition. It is not the steady problem: the steady p–θ problem with a squeeze
+//! rate in the pressurised nodes only has no solution in general (on the reference
+//! engine just after TDC the active set cycled: a node of the converging wedge
+//! pressurises, the opening squeeze makes its p negative, it cavitates again).
+//!
+//! Model choices (documented in docs/cavitation.md): the Patir–Cheng pressure factor φx
+//! enters k = φx h³/(12μ); the contact factor φc and the shear-flow term are not used
+//! (on the reference engine H = h/σ > 40, where φc = 1 and φs = 0 to 1e-6).
+
+use super::flow_factors::FlowFactorTable;
+use super::jfo::{JfoError, TimeStep};
+use super::jfo2d::{Jfo2d, Jfo2dState, Jfo2dStep};
+use super::mesh::{Mesh, NO_DOF};
+use super::reynolds::ReynoldsSystem;
+use crate::skirt::{SkirtError, SkirtKinematics, SkirtLoad};
+
+use super::film::SkirtGeometry;
+
+/// Reference step of the rate-form solves before any transient step was committed [s]
+/// (about 1° of crank angle at the reference speed; module docs).
+pub const DEFAULT_REFERENCE_STEP_S: f64 = 1e-4;
+
+/// The committed state of the mass-conserving film (part of `FilmWarmStart`).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct JfoWarmStart {
+    /// Time of the committed state [s]; None before the first commit.
+    pub committed_time_s: Option<f64>,
+    /// Δt of the last committed transient step [s] (0: none yet).
+    pub committed_step_s: f64,
+    /// Per arc (thrust, anti-thrust): θ, committed θ and content, partition.
+    pub arcs: Vec<Jfo2dState>,
+}
+
+impl JfoWarmStart {
+    /// Appends the bytes: u8 0/1 (committed time present), f64 time, f64 last committed
+    /// step, u64 arc count, per
+    /// arc u64 node count and per node f64 θ, f64 committed θ, f64 committed content
+    /// [m], u8 partition flag (1 = pressurised). Little-endian.
+    pub fn write_bytes(&self, out: &mut Vec<u8>) {
+        out.push(u8::from(self.committed_time_s.is_some()));
+        out.extend_from_slice(&self.committed_time_s.unwrap_or(0.0).to_le_bytes());
+        out.extend_from_slice(&self.committed_step_s.to_le_bytes());
+        out.extend_from_slice(&(self.arcs.len() as u64).to_le_bytes());
+        for a in &self.arcs {
+            out.extend_from_slice(&(a.theta.len() as u64).to_le_bytes());
+            for i in 0..a.theta.len() {
+                out.extend_from_slice(&a.theta[i].to_le_bytes());
+                out.extend_from_slice(&a.theta_old[i].to_le_bytes());
+                out.extend_from_slice(&a.content_old_m[i].to_le_bytes());
+                out.push(u8::from(a.pressurised[i]));
+            }
+        }
+    }
+
+    /// Reads the bytes of [`Self::write_bytes`] for arcs of `nodes_per_arc` nodes,
+    /// advancing `input`; the values are checked by [`JfoFilm::restore`].
+    pub fn read_bytes(nodes_per_arc: &[usize], input: &mut &[u8]) -> Result<Self, String> {
+        let mut pos = 0usize;
+        let buf = *input;
+        let mut take = |n: usize| -> Result<&[u8], String> {
+            let end = pos
+                .checked_add(n)
+                .filter(|&e| e <= buf.len())
+                .ok_or_else(|| {
+                    format!(
+                        "film fraction state truncated: need {} bytes, have {}",
+                        pos.saturating_add(n),
+                        buf.len()
+                    )
+                })?;
+            let s = &buf[pos..end];
+            pos = end;
+            Ok(s)
+        };
+        let f64_of = |b: &[u8]| {
+            let mut a = [0u8; 8];
+            a.copy_from_slice(b);
+            f64::from_le_bytes(a)
+        };
+        let u64_of = |b: &[u8]| {
+            let mut a = [0u8; 8];
+            a.copy_from_slice(b);
+            u64::from_le_bytes(a)
+        };
+        let flag = take(1)?[0];
+        let time = f64_of(take(8)?);
+        let committed_step_s = f64_of(take(8)?);
+        if !(committed_step_s.is_finite() && committed_step_s >= 0.0) {
+            return Err(format!(
+                "film fraction state: committed step {committed_step_s} is not finite and >= 0"
+            ));
+        }
+        let committed_time_s = match flag {
+            0 => None,
+            1 if time.is_finite() => Some(time),
+            1 => {
+                return Err(format!(
+                    "film fraction state: committed time {time} is not finite"
+                ))
+            }
+            b => return Err(format!("film fraction state: byte {b} is not a flag")),
+        };
+        let arcs_found = u64_of(take(8)?);
+        if arcs_found != nodes_per_arc.len() as u64 {
+            return Err(format!(
+                "film fraction state has {arcs_found} arcs, this skirt has {}",
+                nodes_per_arc.len()
+            ));
+        }
+        let mut arcs = Vec::with_capacity(nodes_per_arc.len());
+        for &n in nodes_per_arc {
+            let found = u64_of(take(8)?);
+            if found != n as u64 {
+                return Err(format!(
+                    "film fraction state has {found} nodes per arc, this mesh has {n}"
+                ));
+            }
+            let mut a = Jfo2dState {
+                theta: Vec::with_capacity(n),
+                theta_old: Vec::with_capacity(n),
+                content_old_m: Vec::with_capacity(n),
+                pressurised: Vec::with_capacity(n),
+            };
+            for _ in 0..n {
+                let b = take(25)?;
+                a.theta.push(f64_of(&b[0..8]));
+                a.theta_old.push(f64_of(&b[8..16]));
+                a.content_old_m.push(f64_of(&b[16..24]));
+                a.pressurised.push(match b[24] {
+                    0 => false,
+                    1 => true,
+                    x => {
+                        return Err(format!(
+                            "film fraction state: byte {x} is not a partition flag"
+                        ))
+                    }
+                });
+            }
+            arcs.push(a);
+        }
+        *input = &buf[pos..];
+        Ok(Self {
+            committed_time_s,
+            committed_step_s,
+            arcs,
+        })
+    }
+}
+
+/// Balance of one solve, both arcs.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct JfoBalance {
+    /// Time of the solve [s].
+    pub time_s: f64,
+    /// Its step Δt [s] (for a rate-form solve at the committed time, Δt_ref).
+    pub dt_s: f64,
+    /// Whether it was a rate-form solve (at the committed time or before any commit)
+    /// rather than a transient step from the committed content.
+    pub rate_form: bool,
+    /// Couette inflow through the leading edges [m³/s].
+    pub inflow_m3_s: f64,
+    /// Flow leaving through all edges (trailing-edge Couette and every edge's
+    /// Poiseuille flow) [m³/s].
+    pub outflow_m3_s: f64,
+    /// Film content ∑ θh dA after the solve [m³].
+    pub content_m3: f64,
+    /// Committed content the step started from [m³] (0 for a steady solve).
+    pub content_old_m3: f64,
+    /// Most active-set passes of the two arcs.
+    pub passes: usize,
+}
+
+impl JfoBalance {
+    /// inflow − outflow − (content − content_old)/Δt, times Δt [m³] (transient solves).
+    pub fn defect_m3(&self) -> f64 {
+        self.dt_s * (self.inflow_m3_s - self.outflow_m3_s) - (self.content_m3 - self.content_old_m3)
+    }
+
+    fn add(&mut self, s: &Jfo2dStep) {
+        self.inflow_m3_s += s.couette_inflow_m3_s;
+        self.outflow_m3_s += s.outflow_m3_s + s.couette_inflow_m3_s;
+        self.content_m3 += s.content_m3;
+        self.content_old_m3 += s.content_old_m3;
+        self.passes = self.passes.max(s.passes);
+    }
+}
+
+/// Inputs of one film set-up that do not change between calls.
+pub(super) struct FilmInputs<'a> {
+    pub geometry: &'a SkirtGeometry,
+    pub flow: &'a FlowFactorTable,
+    pub sigma_m: f64,
+    pub vr_diff: f64,
+    pub viscosity_pa_s: f64,
+    pub floor_m: f64,
+}
+
+/// The mass-conserving film of both arcs.
+#[derive(Debug, Clone)]
+pub(super) struct JfoFilm {
+    arcs: Vec<Jfo2d>,
+    /// α at the arc's local x = 0 [rad].
+    alpha0: [f64; 2],
+    radius_m: f64,
+    length_m: f64,
+    supply_m: f64,
+    committed_time_s: Option<f64>,
+    committed_step_s: f64,
+    /// Kinematics, step and load of the last successful solve.
+    last: Option<(SkirtKinematics, TimeStep, SkirtLoad)>,
+    /// Whether the last successful solve was a rate-form one.
+    last_rate_form: bool,
+    /// Balance of the last successful solve and of the last committed one.
+    last_balance: JfoBalance,
+    committed_balance: JfoBalance,
+    /// (arc, local node, internal index) of every unknown of the FEM system.
+    to_internal: Vec<(u8, u32, u32)>,
+    /// (arc, local node) whose θ each Gauss point takes, for u ≥ 0 and u < 0: the
+    /// nearest node, edge nodes replaced by their interior neighbour except on the
+    /// leading edge (which carries the supply's θ).
+    theta_node: [Vec<(u8, u32)>; 2],
+    /// Nodal pressure of the last solve in the FEM's internal order [Pa].
+    pub(super) pressure: Vec<f64>,
+    /// ∂p/∂ė_t, ∂p/∂ė_b in internal order.
+    pub(super) dp_top: Vec<f64>,
+    pub(super) dp_bottom: Vec<f64>,
+    node_dp: Vec<f64>,
+    work: Vec<f64>,
+}
+
+fn jfo_err(e: JfoError) -> SkirtError {
+    SkirtError::Cavitation(e.to_string())
+}
+
+impl JfoFilm {
+    pub(super) fn new(
+        mesh: &Mesh,
+        system: &ReynoldsSystem,
+        radius_m: f64,
+        length_m: f64,
+        supply_m: f64,
+    ) -> Result<Self, SkirtError> {
+        let mut arcs = Vec::new();
+        let mut alpha0 = [0.0; 2];
+        for (a, p) in mesh.patches.iter().enumerate().take(2) {
+            let mut s = Jfo2d::new(p.nx as f64 * p.dx_m, p.ny as f64 * p.dy_m, p.nx, p.ny, 1.0)
+                .map_err(jfo_err)?;
+            s.fill();
+            arcs.push(s);
+            alpha0[a] = p.x0_m / radius_m;
+        }
+        if arcs.len() != 2 {
+            return Err(SkirtError::Cavitation(
+                "the skirt mesh must have two arcs".into(),
+            ));
+        }
+        let mut to_internal = Vec::with_capacity(mesh.dof_count());
+        for (n, &d) in mesh.node_dof.iter().enumerate() {
+            if d != NO_DOF {
+                let arc = mesh.node_patch[n] as usize;
+                let local = n - mesh.patches[arc].first_node;
+                to_internal.push((arc as u8, local as u32, system.internal_index(d) as u32));
+            }
+        }
+        let mut theta_node = [Vec::new(), Vec::new()];
+        for (dir, map) in theta_node.iter_mut().enumerate() {
+            for el in &mesh.elements {
+                let p = &mesh.patches[el.patch];
+                for q in 0..4 {
+                    let local = el.nodes[q] as usize - p.first_node;
+                    let (i, j) = (local % (p.nx + 1), local / (p.nx + 1));
+                    let lead = if dir == 0 { 0 } else { p.ny };
+                    let i = i.clamp(1, p.nx - 1);
+                    let j = if j == lead { j } else { j.clamp(1, p.ny - 1) };
+                    map.push((el.patch as u8, (j * (p.nx + 1) + i) as u32));
+                }
+            }
+        }
+        let n_nodes = arcs[0].node_count();
+        Ok(Self {
+            arcs,
+            alpha0,
+            radius_m,
+            length_m,
+            supply_m,
+            committed_time_s: None,
+            committed_step_s: 0.0,
+            last: None,
+            last_rate_form: false,
+            last_balance: JfoBalance::default(),
+            committed_balance: JfoBalance::default(),
+            to_internal,
+            theta_node,
+            pressure: vec![0.0; mesh.dof_count()],
+            dp_top: vec![0.0; mesh.dof_count()],
+            dp_bottom: vec![0.0; mesh.dof_count()],
+            node_dp: vec![0.0; n_nodes],
+            work: Vec::new(),
+        })
+    }
+
+    /// The step of a call at `t` [s] and whether it is a rate-form one (module docs).
+    fn step_at(&self, t: f64) -> Result<(TimeStep, bool), SkirtError> {
+        let reference = if self.committed_step_s > 0.0 {
+            self.committed_step_s
+        } else {
+            DEFAULT_REFERENCE_STEP_S
+        };
+        match self.committed_time_s {
+            None => Ok((TimeStep::Transient(reference), true)),
+            Some(tc) => {
+                let dt = t - tc;
+                if dt > 0.0 {
+                    Ok((TimeStep::Transient(dt), false))
+                } else if dt == 0.0 {
+                    Ok((TimeStep::Transient(reference), true))
+                } else {
+                    Err(SkirtError::Cavitation(format!(
+                        "a call at t = {t} s is before the committed film state at {tc} s"
+                    )))
+                }
+            }
+        }
+    }
+
+    /// Solves both arcs at `k`; fills [`Self::pressure`] (internal order) and returns
+    /// the step, the balance and the largest pressure.
+    pub(super) fn solve(
+        &mut self,
+        k: &SkirtKinematics,
+        f: &FilmInputs<'_>,
+    ) -> Result<(TimeStep, JfoBalance, f64), SkirtError> {
+        let (step, rate_form) = self.step_at(k.time_s)?;
+        self.last = None;
+        let mut balance = JfoBalance {
+            time_s: k.time_s,
+            dt_s: match step {
+                TimeStep::Steady => 0.0,
+                TimeStep::Transient(dt) => dt,
+            },
+            rate_form,
+            ..JfoBalance::default()
+        };
+        let (r, l) = (self.radius_m, self.length_m);
+        let inv_12mu = 1.0 / (12.0 * f.viscosity_pa_s);
+        let inv_sigma = 1.0 / f.sigma_m;
+        for (a, s) in self.arcs.iter_mut().enumerate() {
+            let a0 = self.alpha0[a];
+            let gap = |x: f64, y: f64| {
+                f.geometry
+                    .thickness_m(a0 + x / r, y, k.e_top_m, k.e_bottom_m, k.skirt_top_depth_m)
+            };
+            let coefficient = |x: f64, y: f64| {
+                let h = gap(x, y);
+                let hr = h.max(f.floor_m);
+                f.flow.at(h * inv_sigma, f.vr_diff).phi_x * hr * hr * hr * inv_12mu
+            };
+            s.set_film(|x, y| gap(x, y).max(f.floor_m), coefficient)
+                .map_err(jfo_err)?;
+            if rate_form {
+                {
+                    let nx1 = s.nx() + 1;
+                    let (dx, dy) = s.spacing();
+                    s.set_gap_rate_nodes(|n| {
+                        let (x, y) = ((n % nx1) as f64 * dx, (n / nx1) as f64 * dy);
+                        if gap(x, y) <= f.floor_m {
+                            return 0.0;
+                        }
+                        let alpha = a0 + x / r;
+                        let frac = y / l;
+                        let de = (1.0 - frac) * k.de_top_m_s + frac * k.de_bottom_m_s;
+                        let liner_slope = f
+                            .geometry
+                            .liner_deviation_m(alpha, y, k.skirt_top_depth_m)
+                            .1;
+                        -de * alpha.cos() - k.piston_velocity_m_s * liner_slope
+                    })
+                    .map_err(jfo_err)?;
+                }
+            } else {
+                s.set_gap_rate(None).map_err(jfo_err)?;
+            }
+            let st = s
+                .solve(k.piston_velocity_m_s, self.supply_m, step)
+                .map_err(jfo_err)?;
+            balance.add(&st);
+        }
+        let mut max_p = 0.0f64;
+        for &(a, n, i) in &self.to_internal {
+            let p = self.arcs[a as usize].pressure_pa()[n as usize];
+            self.pressure[i as usize] = p;
+            max_p = max_p.max(p);
+        }
+        Ok((step, balance, max_p))
+    }
+
+    /// Records a successful solve's load (for the accept hook and the linearisation).
+    pub(super) fn record(
+        &mut self,
+        k: &SkirtKinematics,
+        step: TimeStep,
+        balance: JfoBalance,
+        load: SkirtLoad,
+    ) {
+        self.last = Some((*k, step, load));
+        self.last_rate_form = balance.rate_form;
+        self.last_balance = balance;
+    }
+
+    /// Forgets the last solve (its inputs changed, e.g. the viscosity).
+    pub(super) fn forget_last(&mut self) {
+        self.last = None;
+    }
+
+    /// The load of the last solve if it was at `k`.
+    pub(super) fn last_load_at(&self, k: &SkirtKinematics) -> Option<SkirtLoad> {
+        self.last
+            .as_ref()
+            .filter(|(lk, _, _)| lk == k)
+            .map(|(_, _, l)| *l)
+    }
+
+    /// θ the Gauss point `gi` takes for sliding speed `u` [1].
+    pub(super) fn theta_at_gauss(&self, gi: usize, u: f64) -> f64 {
+        let (a, n) = self.theta_node[usize::from(u < 0.0)][gi];
+        self.arcs[a as usize].theta()[n as usize]
+    }
+
+    /// Fraction of cavitated (not pressurised) unknowns of the last solve [1].
+    pub(super) fn cavitated_fraction(&self) -> f64 {
+        let cavitated = self
+            .to_internal
+            .iter()
+            .filter(|&&(a, n, _)| !self.arcs[a as usize].pressurised()[n as usize])
+            .count();
+        cavitated as f64 / self.to_internal.len().max(1) as f64
+    }
+
+    /// ∂p/∂ė_t and ∂p/∂ė_b of the last solve (its partition and factors held) into
+    /// [`Self::dp_top`], [`Self::dp_bottom`]; zero for a transient solve, whose squeeze
+    /// is the gap change over the step and does not depend on ė.
+    pub(super) fn rate_responses(
+        &mut self,
+        k: &SkirtKinematics,
+        f: &FilmInputs<'_>,
+    ) -> Result<(), SkirtError> {
+        let Some((_, step, _)) = self.last.filter(|(lk, _, _)| lk == k) else {
+            return Err(SkirtError::Cavitation(
+                "rate derivatives asked for without a solve at those kinematics".into(),
+            ));
+        };
+        let (r, l) = (self.radius_m, self.length_m);
+        for bottom in [false, true] {
+            let out = if bottom {
+                &mut self.dp_bottom
+            } else {
+                &mut self.dp_top
+            };
+            out.fill(0.0);
+            for (a, s) in self.arcs.iter().enumerate() {
+                let a0 = self.alpha0[a];
+                let nx1 = s.nx() + 1;
+                let (dx, dy) = s.spacing();
+                let rate = |n: usize| {
+                    let (x, y) = ((n % nx1) as f64 * dx, (n / nx1) as f64 * dy);
+                    let alpha = a0 + x / r;
+                    let h = f.geometry.thickness_m(
+                        alpha,
+                        y,
+                        k.e_top_m,
+                        k.e_bottom_m,
+                        k.skirt_top_depth_m,
+                    );
+                    if h <= f.floor_m {
+                        return 0.0;
+                    }
+                    let frac = y / l;
+                    -alpha.cos() * if bottom { frac } else { 1.0 - frac }
+                };
+                s.pressure_rate_response(rate, step, &mut self.work, &mut self.node_dp)
+                    .map_err(jfo_err)?;
+                for &(aa, n, i) in &self.to_internal {
+                    if aa as usize == a {
+                        out[i as usize] = self.node_dp[n as usize];
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// The accept hook: commits the last solve if it was at `t` (a transient step, or
+    /// the first, steady, solve); a steady solve at the committed time changes nothing.
+    pub(super) fn accept(&mut self, t: f64) -> Result<(), SkirtError> {
+        let Some((k, step, _)) = self.last else {
+            return Err(SkirtError::Cavitation(format!(
+                "step accepted at t = {t} s without a film solve there"
+            )));
+        };
+        if k.time_s != t {
+            return Err(SkirtError::Cavitation(format!(
+                "step accepted at t = {t} s but the last film solve was at {} s",
+                k.time_s
+            )));
+        }
+        match (self.last_rate_form, self.committed_time_s) {
+            // A rate-form solve at the committed time: the committed state stays.
+            (true, Some(tc)) if tc == t => Ok(()),
+            _ => {
+                for s in &mut self.arcs {
+                    s.commit();
+                }
+                self.committed_time_s = Some(t);
+                if !self.last_rate_form {
+                    if let TimeStep::Transient(dt) = step {
+                        self.committed_step_s = dt;
+                    }
+                }
+                self.committed_balance = self.last_balance;
+                Ok(())
+            }
+        }
+    }
+
+    /// The balance of the last committed solve.
+    pub(super) fn committed_balance(&self) -> JfoBalance {
+        self.committed_balance
+    }
+
+    /// The balance of the last solve.
+    pub(super) fn last_balance(&self) -> JfoBalance {
+        self.last_balance
+    }
+
+    /// Copies the state into `out` (buffers reused).
+    pub(super) fn save(&self, out: &mut JfoWarmStart) {
+        out.committed_time_s = self.committed_time_s;
+        out.committed_step_s = self.committed_step_s;
+        out.arcs.resize_with(self.arcs.len(), Jfo2dState::default);
+        for (s, o) in self.arcs.iter().zip(out.arcs.iter_mut()) {
+            s.save_state(o);
+        }
+    }
+
+    /// Node counts per arc.
+    pub(super) fn nodes_per_arc(&self) -> Vec<usize> {
+        self.arcs.iter().map(|a| a.node_count()).collect()
+    }
+
+    /// Checks a state without applying it.
+    pub(super) fn check(&self, w: &JfoWarmStart) -> Result<(), String> {
+        if w.arcs.len() != self.arcs.len() {
+            return Err(format!(
+                "film fraction state has {} arcs, this skirt has {}",
+                w.arcs.len(),
+                self.arcs.len()
+            ));
+        }
+        if let Some(t) = w.committed_time_s {
+            if !t.is_finite() {
+                return Err(format!(
+                    "film fraction state: committed time {t} is not finite"
+                ));
+            }
+        }
+        if !(w.committed_step_s.is_finite() && w.committed_step_s >= 0.0) {
+            return Err(format!(
+                "film fraction state: committed step {} is not finite and >= 0",
+                w.committed_step_s
+            ));
+        }
+        for (s, a) in self.arcs.iter().zip(&w.arcs) {
+            let mut probe = s.clone();
+            probe.restore_state(a).map_err(|e| e.to_string())?;
+        }
+        Ok(())
+    }
+
+    /// Restores a state that passed [`Self::check`].
+    pub(super) fn restore(&mut self, w: &JfoWarmStart) -> Result<(), String> {
+        self.check(w)?;
+        for (s, a) in self.arcs.iter_mut().zip(&w.arcs) {
+            s.restore_state(a).map_err(|e| e.to_string())?;
+        }
+        self.committed_time_s = w.committed_time_s;
+        self.committed_step_s = w.committed_step_s;
+        self.last = None;
+        Ok(())
+    }
+}
