@@ -320,6 +320,19 @@ mod tests {
     }
 
     #[test]
+    fn the_cavitation_parameters_are_sweep_axes() {
+        let a = Axis::parse("oilSupplyThickness=10e-6:40e-6:4").unwrap();
+        assert_eq!(a.values, vec![10e-6, 20e-6, 30e-6, 40e-6]);
+        let b = Axis::parse("cavitationModel=0:1:2").unwrap();
+        assert_eq!(b.values, vec![0.0, 1.0]);
+        assert_eq!(grid(&[b, a]).len(), 8);
+        // out of range or not an integer: refused before any run
+        assert!(Axis::parse("cavitationModel=0:2:3").is_err());
+        assert!(Axis::parse("cavitationModel=0:1:3").is_err());
+        assert!(Axis::parse("oilSupplyThickness=-1e-6:1e-5:2").is_err());
+    }
+
+    #[test]
     fn rows_round_trip_through_the_csv_line() {
         let axes = vec![Axis::parse("clearance=20e-6:60e-6:3").unwrap()];
         let dir = std::env::temp_dir().join(format!("sweep-rt-{}", std::process::id()));

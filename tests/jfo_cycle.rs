@@ -148,3 +148,125 @@ fn the_mass_conserving_film_balances_mass_on_every_step_and_over_the_cycle() {
         assert!(cycle <= 1e-6, "{cycle:e}");
     }
 }
+
+/// cavitationModel = 0 is today's model: two reference cycles (the CLI's `piston
+/// simulate --cycles 2`) give, bit for bit, the figures of the binary built from main
+/// before the mass-conserving film was wired (0054d65).
+#[test]
+fn reynolds_mode_reproduces_main_bit_for_bit() {
+    use piston_lubrication::simulation::{run_to_periodic, RunOptions};
+    let p = Parameters::default();
+    assert_eq!(p.cavitation_model, 0.0);
+    let options = RunOptions {
+        max_cycles: 2,
+        ..RunOptions::default()
+    };
+    let r = run_to_periodic(&p, &GasForce::reference(&p), &options, |_, _, _| {}).unwrap();
+    let s = &r.summary;
+    for (name, got, main) in [
+        (
+            "frictionPowerLossW",
+            s.friction_power_loss_w,
+            "170.62408713090895",
+        ),
+        ("peakSideForceN", s.peak_side_force_n, "6903.534719175992"),
+        (
+            "minFilmThicknessM",
+            s.min_film_thickness_m,
+            "0.000024997571788982706",
+        ),
+        (
+            "peakLateralKineticEnergyJ",
+            s.peak_lateral_kinetic_energy_j,
+            "0.00005116873905910472",
+        ),
+        (
+            "peakFilmPressurePa",
+            s.peak_film_pressure_pa,
+            "2190450.503521636",
+        ),
+        (
+            "lastCycleChangeM",
+            s.last_cycle_change_m,
+            "0.000027112533294552647",
+        ),
+    ] {
+        let main: f64 = main.parse().unwrap();
+        assert_eq!(
+            got.to_bits(),
+            main.to_bits(),
+            "{name}: {got} vs main {main}"
+        );
+    }
+    for sample in &r.last_cycle {
+        assert_eq!(sample.outputs.oil_filled_fraction, 1.0);
+        assert_eq!(sample.outputs.oil_outflow_m3_s, 0.0);
+    }
+}
+
+/// JFO with a flooded inlet (the default supply) against Reynolds on the reference
+/// engine cycle. They are different models: JFO conserves the oil of an opening gap,
+/// so a film that ruptured while the gap opened must refill before it carries a
+/// squeeze load again, and its cavitated zones shear with θ. The bounds are the
+/// measured differences rounded up (a regression guard, not an accuracy claim); the
+/// per-arc flooded load on this mesh differs by 2.5 % from discretisation alone
+/// (docs/cavitation.md).
+#[test]
+fn flooded_mass_conserving_film_against_reynolds_on_the_reference_cycle() {
+    use piston_lubrication::simulation::{run_to_periodic, RunOptions};
+    let options = RunOptions {
+        max_cycles: 6,
+        ..RunOptions::default()
+    };
+    let rey = Parameters::default();
+    let jfo = Parameters {
+        cavitation_model: 1.0,
+        ..Parameters::default()
+    };
+    let gas = GasForce::reference(&rey);
+    let t0 = std::time::Instant::now();
+    let a = run_to_periodic(&rey, &gas, &options, |_, _, _| {}).unwrap();
+    let t_rey = t0.elapsed().as_secs_f64() / a.summary.cycles as f64;
+    let t0 = std::time::Instant::now();
+    let b = run_to_periodic(&jfo, &gas, &options, |_, _, _| {}).unwrap();
+    let t_jfo = t0.elapsed().as_secs_f64() / b.summary.cycles as f64;
+    let (sa, sb) = (&a.summary, &b.summary);
+    let rel = |x: f64, y: f64| (y - x) / x;
+    let d_fric = rel(sa.friction_power_loss_w, sb.friction_power_loss_w);
+    let d_side = rel(sa.peak_side_force_n, sb.peak_side_force_n);
+    let d_film = rel(sa.min_film_thickness_m, sb.min_film_thickness_m);
+    let filled = b
+        .last_cycle
+        .iter()
+        .map(|s| s.outputs.oil_filled_fraction)
+        .fold(f64::INFINITY, f64::min);
+    eprintln!(
+        "Reynolds: {:.2} W, {:.1} N, {:.3} µm, KE {:.3e} J ({} cycles, periodic {}); \
+         JFO flooded: {:.2} W ({:+.2} %), {:.1} N ({:+.2} %), {:.3} µm ({:+.2} %), KE {:.3e} J, \
+         oil-filled ≥ {filled:.3} ({} cycles, periodic {}); {:.2} s vs {:.2} s per cycle ({:.1}×)",
+        sa.friction_power_loss_w,
+        sa.peak_side_force_n,
+        sa.min_film_thickness_m * 1e6,
+        sa.peak_lateral_kinetic_energy_j,
+        sa.cycles,
+        sa.periodic,
+        sb.friction_power_loss_w,
+        100.0 * d_fric,
+        sb.peak_side_force_n,
+        100.0 * d_side,
+        sb.min_film_thickness_m * 1e6,
+        100.0 * d_film,
+        sb.peak_lateral_kinetic_energy_j,
+        sb.cycles,
+        sb.periodic,
+        t_rey,
+        t_jfo,
+        t_jfo / t_rey
+    );
+    assert!(sb.periodic);
+    // less viscous loss: the cavitated zones shear with θ < 1
+    assert!((-0.12..-0.05).contains(&d_fric), "{d_fric}");
+    assert!(d_side.abs() < 0.04, "{d_side}");
+    assert!(d_film.abs() < 0.05, "{d_film}");
+    assert!(filled > 0.8 && filled < 1.0, "{filled}");
+}

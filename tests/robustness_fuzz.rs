@@ -397,6 +397,30 @@ impl<'a> Fuzz<'a> {
                     if s != Fmi2Status::Ok {
                         self.fail("fmi2SetBoolean(elasticSkirt) refused after Instantiate");
                     }
+                } else if self.rng.chance(20) {
+                    // and some the mass-conserving film with a starved supply (θ, the
+                    // committed content and the partition then travel through every
+                    // state call)
+                    let vr = 100
+                        + piston_lubrication::params::index_of("cavitationModel")
+                            .expect("cavitationModel") as u32;
+                    let on: c_int = 1;
+                    let s = unsafe { (self.api.fmi2SetInteger)(c, &vr, 1, &on) };
+                    self.calls += 1;
+                    self.trace.push("SetInteger(cavitationModel, 1)".into());
+                    if s != Fmi2Status::Ok {
+                        self.fail("fmi2SetInteger(cavitationModel) refused after Instantiate");
+                    }
+                    let vr = 100
+                        + piston_lubrication::params::index_of("oilSupplyThickness")
+                            .expect("oilSupplyThickness") as u32;
+                    let supply = 20e-6;
+                    let s = unsafe { (self.api.fmi2SetReal)(c, &vr, 1, &supply) };
+                    self.calls += 1;
+                    self.trace.push("SetReal(oilSupplyThickness, 20e-6)".into());
+                    if s != Fmi2Status::Ok {
+                        self.fail("fmi2SetReal(oilSupplyThickness) refused after Instantiate");
+                    }
                 }
                 return;
             }

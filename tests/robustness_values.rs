@@ -269,7 +269,12 @@ type Inconsistent = (&'static [(&'static str, f64)], &'static [&'static str]);
 fn inconsistent_parameters_fail_initialization_and_reset_or_a_saved_state_recovers() {
     let api = load("rob-consistency");
     let mut cases = 0;
-    let cases_list: [Inconsistent; 4] = [
+    let cases_list: [Inconsistent; 5] = [
+        // the mass-conserving film is not available on the elastic skirt
+        (
+            &[("cavitationModel", 1.0), ("elasticSkirt", 1.0)],
+            &["cavitationModel", "elasticSkirt"],
+        ),
         // rod shorter than the crank radius
         (&[("rodLength", 0.05)], &["rodLength", "crankRadius"]),
         (&[("rodLength", 0.072)], &["rodLength", "crankRadius"]),
@@ -296,10 +301,11 @@ fn inconsistent_parameters_fail_initialization_and_reset_or_a_saved_state_recove
             assert_eq!((api.fmi2GetFMUstate)(i.c, &mut saved), Fmi2Status::Ok);
             for (name, v) in set {
                 let vr = param_vr(name);
-                let s = if name.starts_with("mesh") {
-                    (api.fmi2SetInteger)(i.c, &vr, 1, &(*v as i32))
-                } else {
-                    (api.fmi2SetReal)(i.c, &vr, 1, v)
+                let kind = PARAMETERS[vr as usize - 100].kind;
+                let s = match kind {
+                    ParamKind::Integer => (api.fmi2SetInteger)(i.c, &vr, 1, &(*v as i32)),
+                    ParamKind::Boolean => (api.fmi2SetBoolean)(i.c, &vr, 1, &(*v as c_int)),
+                    ParamKind::Real => (api.fmi2SetReal)(i.c, &vr, 1, v),
                 };
                 assert_eq!(s, Fmi2Status::Ok, "{name} = {v} alone is in range");
             }
@@ -498,27 +504,54 @@ impl Rng {
 
 #[test]
 fn truncated_bit_flipped_wrong_version_random_and_forged_state_blobs_are_refused() {
-    blob_suite("rob-blobs", false);
+    blob_suite("rob-blobs", Film::Rigid);
 }
 
 /// The same suite on an elastic-skirt instance, whose state also holds the deflection
 /// and the coupled Jacobian (about 160 kB): lengths and bits are sampled (2048 each).
 #[test]
 fn elastic_skirt_state_blobs_are_refused_the_same_way() {
-    blob_suite("rob-blobs-elastic", true);
+    blob_suite("rob-blobs-elastic", Film::Elastic);
 }
 
-fn blob_suite(name: &str, elastic: bool) {
+/// The same suite with the mass-conserving film (cavitationModel = 1, a starved supply
+/// so that θ < 1 somewhere), whose state also holds θ, the committed θ and content and
+/// the partition of both arcs: lengths and bits are sampled (2048 each), and θ, the
+/// content, the flags and the counts of its block are forged.
+#[test]
+fn mass_conserving_film_state_blobs_are_refused_the_same_way() {
+    blob_suite("rob-blobs-jfo", Film::MassConserving);
+}
+
+#[derive(Clone, Copy, PartialEq)]
+enum Film {
+    Rigid,
+    Elastic,
+    MassConserving,
+}
+
+fn blob_suite(name: &str, film: Film) {
     let api = load(name);
-    let i = if elastic {
-        let i = Inst::new(&api, true);
-        let vr = param_vr("elasticSkirt");
-        let on: c_int = 1;
-        unsafe { assert_eq!((api.fmi2SetBoolean)(i.c, &vr, 1, &on), Fmi2Status::Ok) };
-        i.initialize();
-        i
-    } else {
-        running(&api)
+    let elastic = film != Film::Rigid;
+    let i = match film {
+        Film::Elastic => {
+            let i = Inst::new(&api, true);
+            let vr = param_vr("elasticSkirt");
+            let on: c_int = 1;
+            unsafe { assert_eq!((api.fmi2SetBoolean)(i.c, &vr, 1, &on), Fmi2Status::Ok) };
+            i.initialize();
+            i
+        }
+        Film::MassConserving => {
+            let i = Inst::new(&api, true);
+            let vr = param_vr("cavitationModel");
+            let on: c_int = 1;
+            unsafe { assert_eq!((api.fmi2SetInteger)(i.c, &vr, 1, &on), Fmi2Status::Ok) };
+            assert_eq!(i.set(param_vr("oilSupplyThickness"), 20e-6), Fmi2Status::Ok);
+            i.initialize();
+            i
+        }
+        Film::Rigid => running(&api),
     };
     let t = steps(&i, 0.0, H, 20);
     let (blob, mut st) = unsafe {
@@ -647,6 +680,74 @@ fn blob_suite(name: &str, elastic: bool) {
         b[o_flags + 3..o_flags + 11].copy_from_slice(&len.to_le_bytes());
         forged.push((format!("model length {len}"), reseal(b)));
     }
+    if film == Film::MassConserving {
+        // The film fraction block ends the model bytes (docs/fmi.md): u8 flag, f64
+        // committed time, f64 committed step, u64 arcs, per arc u64 nodes and 25 bytes
+        // per node (θ, committed θ, committed content, partition flag).
+        let p = Parameters::reference_engine();
+        let nodes = (p.mesh_circumferential_count() + 1) * (p.mesh_axial_count() + 1);
+        let o_jfo = blob.len() - 8 - (25 + 2 * (8 + 25 * nodes));
+        assert_eq!(
+            u64::from_le_bytes(blob[o_jfo + 17..o_jfo + 25].try_into().unwrap()),
+            2,
+            "arc count at the expected offset"
+        );
+        let node = |arc: usize, n: usize| o_jfo + 25 + arc * (8 + 25 * nodes) + 8 + 25 * n;
+        for (arc, n) in [(0, 0), (0, nodes / 2), (1, nodes - 1), (1, 137)] {
+            for (what, off, values) in [
+                (
+                    "theta",
+                    0,
+                    &[1.5, -0.5, 1.0 + 1e-6, f64::NAN, f64::INFINITY][..],
+                ),
+                ("committed theta", 8, &[2.0, -1.0, f64::NAN][..]),
+                (
+                    "committed content",
+                    16,
+                    &[-1e-6, f64::NAN, f64::NEG_INFINITY][..],
+                ),
+            ] {
+                for &v in values {
+                    let mut b = blob.clone();
+                    let o = node(arc, n) + off;
+                    b[o..o + 8].copy_from_slice(&v.to_le_bytes());
+                    forged.push((format!("arc {arc} node {n} {what} = {v}"), reseal(b)));
+                }
+            }
+            for flag in [2u8, 255] {
+                let mut b = blob.clone();
+                b[node(arc, n) + 24] = flag;
+                forged.push((
+                    format!("arc {arc} node {n} partition flag {flag}"),
+                    reseal(b),
+                ));
+            }
+        }
+        for flag in [2u8, 7] {
+            let mut b = blob.clone();
+            b[o_jfo] = flag;
+            forged.push((format!("film fraction time flag {flag}"), reseal(b)));
+        }
+        let mut b = blob.clone();
+        b[o_jfo] = 1;
+        b[o_jfo + 1..o_jfo + 9].copy_from_slice(&f64::NAN.to_le_bytes());
+        forged.push(("committed time NaN".into(), reseal(b)));
+        for v in [-1e-5, f64::NAN, f64::INFINITY] {
+            let mut b = blob.clone();
+            b[o_jfo + 9..o_jfo + 17].copy_from_slice(&v.to_le_bytes());
+            forged.push((format!("committed step {v}"), reseal(b)));
+        }
+        for arcs in [0u64, 1, 3, u64::MAX] {
+            let mut b = blob.clone();
+            b[o_jfo + 17..o_jfo + 25].copy_from_slice(&arcs.to_le_bytes());
+            forged.push((format!("film fraction arcs {arcs}"), reseal(b)));
+        }
+        for count in [0u64, nodes as u64 - 1, nodes as u64 + 1, u64::MAX] {
+            let mut b = blob.clone();
+            b[o_jfo + 25..o_jfo + 33].copy_from_slice(&count.to_le_bytes());
+            forged.push((format!("film fraction nodes {count}"), reseal(b)));
+        }
+    }
     // trailing bytes inside the payload
     let mut p = blob[33..blob.len() - 8].to_vec();
     p.extend_from_slice(&[0, 0, 0]);
@@ -663,7 +764,17 @@ fn blob_suite(name: &str, elastic: bool) {
     let mut after = [0usize; 3]; // accepted, then the step: OK and finite, Discard, Error
     let model_bytes = blob.len() - 8 - 8 - o_model;
     // the first 64 windows (the model's header) and 192 more at random
-    let (head, random) = if quick { (8, 8) } else { (64, 192) };
+    // (not with the mass-conserving film: an accepted garbage multibody state, e.g. a
+    // tiny step size, can make one DoStep take up to 500 000 internal steps of about a
+    // millisecond each there; its θ block is covered by the truncated, flipped, random
+    // and forged blobs above)
+    let (head, random) = if quick {
+        (8, 8)
+    } else if film == Film::MassConserving {
+        (0, 0)
+    } else {
+        (64, 192)
+    };
     let offsets: Vec<usize> = (0..head.min(model_bytes))
         .chain((0..random).map(|_| (rng.next() % model_bytes as u64) as usize))
         .map(|k| o_model + k)

@@ -605,3 +605,110 @@ impl JfoFilm {
         Ok(())
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use crate::lubrication::FilmSolver;
+    use crate::params::Parameters;
+    use crate::skirt::{SkirtForceModel, SkirtKinematics};
+
+    fn kin(e_t: f64, e_b: f64, de_t: f64, de_b: f64, u: f64, t: f64) -> SkirtKinematics {
+        SkirtKinematics {
+            e_top_m: e_t,
+            e_bottom_m: e_b,
+            de_top_m_s: de_t,
+            de_bottom_m_s: de_b,
+            piston_velocity_m_s: u,
+            skirt_top_depth_m: 0.0,
+            time_s: t,
+        }
+    }
+
+    /// In a full film (no sliding, a closing gap on the thrust side) the transient step
+    /// of the mass-conserving film is the Reynolds squeeze with ė = Δe/Δt.
+    #[test]
+    fn a_full_film_squeeze_step_matches_the_reynolds_squeeze() {
+        let p = Parameters::default();
+        let jp = Parameters {
+            cavitation_model: 1.0,
+            ..p.clone()
+        };
+        let mut rey = FilmSolver::new(&p).unwrap();
+        let mut jfo = FilmSolver::new(&jp).unwrap();
+        let (e0, dt, de) = (10e-6, 1e-5, 0.02);
+        jfo.skirt_load(&kin(e0, e0, 0.0, 0.0, 0.0, 0.0)).unwrap();
+        jfo.accept_step(0.0).unwrap();
+        let e1 = e0 + de * dt;
+        let j = jfo.skirt_load(&kin(e1, e1, 0.0, 0.0, 0.0, dt)).unwrap();
+        let r = rey.skirt_load(&kin(e1, e1, de, de, 0.0, dt)).unwrap();
+        let b = jfo.last_balance().unwrap();
+        eprintln!(
+            "squeeze: lateral JFO {:.6e} N, Reynolds {:.6e} N; oil-filled {:.4}; passes {}",
+            j.lateral_force_n, r.lateral_force_n, j.oil_filled_fraction, b.passes
+        );
+        assert!(r.lateral_force_n < -100.0);
+        assert!(
+            (j.lateral_force_n - r.lateral_force_n).abs() < 0.05 * r.lateral_force_n.abs(),
+            "{} vs {}",
+            j.lateral_force_n,
+            r.lateral_force_n
+        );
+    }
+
+    /// A flooded skirt at fixed kinematics, stepped to its steady state: the product's
+    /// JFO film against its Reynolds film (the same mesh, gap and φx h³/12μ), on the
+    /// default mesh and refined twice. In a full film the two discrete equations
+    /// coincide; the difference is the rupture/reformation treatment on a coarse grid
+    /// (docs/cavitation.md) and shrinks with the mesh.
+    #[test]
+    fn the_flooded_film_approaches_the_reynolds_film_as_the_mesh_is_refined() {
+        let mut diffs = Vec::new();
+        for scale in [1.0, 2.0, 4.0] {
+            let d = Parameters::default();
+            let p = Parameters {
+                mesh_circumferential: d.mesh_circumferential * scale,
+                mesh_axial: d.mesh_axial * scale,
+                ..d
+            };
+            let jp = Parameters {
+                cavitation_model: 1.0,
+                ..p.clone()
+            };
+            let mut rey = FilmSolver::new(&p).unwrap();
+            let mut jfo = FilmSolver::new(&jp).unwrap();
+            let (e_t, e_b, u) = (20e-6, -10e-6, 10.0);
+            let r = rey.skirt_load(&kin(e_t, e_b, 0.0, 0.0, u, 0.0)).unwrap();
+            let mut j = jfo.skirt_load(&kin(e_t, e_b, 0.0, 0.0, u, 0.0)).unwrap();
+            jfo.accept_step(0.0).unwrap();
+            // steps of 1 s: the content is transported over the skirt many times
+            for n in 1..=4 {
+                let t = n as f64;
+                j = jfo.skirt_load(&kin(e_t, e_b, 0.0, 0.0, u, t)).unwrap();
+                jfo.accept_step(t).unwrap();
+            }
+            let rel = |a: f64, b: f64| (a - b).abs() / b.abs();
+            let (dl, dm, df) = (
+                rel(j.lateral_force_n, r.lateral_force_n),
+                rel(j.moment_about_pin_nm, r.moment_about_pin_nm),
+                rel(j.friction_force_n, r.friction_force_n),
+            );
+            eprintln!(
+                "mesh ×{scale}: lateral JFO {:.2} N vs Reynolds {:.2} N ({:.2} %), moment {:.4} vs {:.4} N m ({:.2} %), \
+                 friction {:.3} vs {:.3} N ({:.2} %), oil-filled {:.3}",
+                j.lateral_force_n,
+                r.lateral_force_n,
+                100.0 * dl,
+                j.moment_about_pin_nm,
+                r.moment_about_pin_nm,
+                100.0 * dm,
+                j.friction_force_n,
+                r.friction_force_n,
+                100.0 * df,
+                j.oil_filled_fraction
+            );
+            diffs.push(dl);
+        }
+        assert!(diffs[0] < 0.05, "{diffs:?}");
+        assert!(diffs[2] < diffs[0] && diffs[2] < 0.02, "{diffs:?}");
+    }
+}
