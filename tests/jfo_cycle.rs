@@ -1,0 +1,272 @@
+//! The mass-conserving film (cavitationModel = 1) wired into the integrator, on the
+//! reference engine cycle: mass balance on every accepted step and over the cycle, and
+//! the accept hook's bookkeeping.
+
+use piston_lubrication::gas::GasForce;
+use piston_lubrication::lubrication::FilmSolver;
+use piston_lubrication::multibody::{MechanismConfig, Multibody, StepInputs};
+use piston_lubrication::params::Parameters;
+use piston_lubrication::skirt::{SkirtError, SkirtForceModel, SkirtKinematics, SkirtLoad};
+use std::f64::consts::PI;
+
+/// Delegates to the film and checks the balance of every committed step.
+struct Checked {
+    film: FilmSolver,
+    calls: u64,
+    passes: u64,
+    steps: u64,
+    worst_step: f64,
+    /// (inflow − outflow) Δt summed over the committed steps [m³].
+    net_inflow_m3: f64,
+    first_content_m3: Option<f64>,
+    last_content_m3: f64,
+    /// Largest |content_old(n+1) − content(n)| relative to the content.
+    worst_handover: f64,
+    min_content_m3: f64,
+}
+
+impl Checked {
+    fn note(&mut self) {
+        self.calls += 1;
+        if let Some(b) = self.film.last_balance() {
+            self.passes += b.passes as u64;
+        }
+    }
+}
+
+impl SkirtForceModel for Checked {
+    fn skirt_load(&mut self, k: &SkirtKinematics) -> Result<SkirtLoad, SkirtError> {
+        let r = self.film.skirt_load(k);
+        self.note();
+        r
+    }
+    fn skirt_load_without_rates(&mut self, k: &SkirtKinematics) -> Result<SkirtLoad, SkirtError> {
+        let r = self.film.skirt_load_without_rates(k);
+        self.note();
+        r
+    }
+    fn load_rate_derivatives(&mut self, k: &SkirtKinematics) -> Result<[[f64; 2]; 3], SkirtError> {
+        self.film.load_rate_derivatives(k)
+    }
+    fn linearisation_load(&mut self, k: &SkirtKinematics) -> Result<Option<SkirtLoad>, SkirtError> {
+        self.film.linearisation_load(k)
+    }
+    fn accept_step(&mut self, t: f64) -> Result<(), SkirtError> {
+        let before = self.film.committed_balance();
+        self.film.accept_step(t)?;
+        let b = self.film.committed_balance().expect("mass-conserving film");
+        if Some(b) == before {
+            return Ok(()); // a rate-form solve at the committed time: nothing committed
+        }
+        if b.rate_form {
+            // the initial point
+            assert!(self.first_content_m3.is_none());
+            self.first_content_m3 = Some(b.content_m3);
+            self.last_content_m3 = b.content_m3;
+            return Ok(());
+        }
+        self.steps += 1;
+        let defect = b.defect_m3().abs() / b.content_m3;
+        assert!(
+            defect <= 1e-6,
+            "step to t = {t}: inflow − outflow − Δcontent = {:e} m³ of {:e} m³",
+            b.defect_m3(),
+            b.content_m3
+        );
+        self.worst_step = self.worst_step.max(defect);
+        let handover = (b.content_old_m3 - self.last_content_m3).abs() / b.content_m3;
+        self.worst_handover = self.worst_handover.max(handover);
+        self.net_inflow_m3 += b.dt_s * (b.inflow_m3_s - b.outflow_m3_s);
+        self.last_content_m3 = b.content_m3;
+        self.min_content_m3 = self.min_content_m3.min(b.content_m3);
+        Ok(())
+    }
+}
+
+fn reference_cycle(supply_m: f64) -> Checked {
+    let p = Parameters {
+        cavitation_model: 1.0,
+        oil_supply_thickness: supply_m,
+        ..Parameters::default()
+    };
+    p.validate().unwrap();
+    let gas = GasForce::reference(&p);
+    let cfg = MechanismConfig::from_parameters(&p);
+    let w = 1680.0 * PI / 30.0;
+    let mut mb = Multibody::new(cfg, 0.0, w).unwrap();
+    let mut film = Checked {
+        film: FilmSolver::new(&p).unwrap(),
+        calls: 0,
+        passes: 0,
+        steps: 0,
+        worst_step: 0.0,
+        net_inflow_m3: 0.0,
+        first_content_m3: None,
+        last_content_m3: 0.0,
+        worst_handover: 0.0,
+        min_content_m3: f64::INFINITY,
+    };
+    let n = 1440;
+    let dt = 4.0 * PI / n as f64 / w;
+    for _ in 0..n {
+        let g = gas.force_n(mb.state().theta_rad);
+        let t = mb.time_s() + dt;
+        mb.advance_to(t, StepInputs::held(w, g), &mut film).unwrap();
+    }
+    let st = mb.state();
+    eprintln!(
+        "supply {supply_m:e} m: {} accepted, {} rejected steps, {} film calls, {:.2} passes per call",
+        st.steps_accepted,
+        st.steps_rejected,
+        film.calls,
+        film.passes as f64 / film.calls as f64
+    );
+    film
+}
+
+#[test]
+fn the_mass_conserving_film_balances_mass_on_every_step_and_over_the_cycle() {
+    for supply in [0.01, 20e-6] {
+        let c = reference_cycle(supply);
+        let first = c.first_content_m3.expect("the initial point is committed");
+        let cycle = (c.net_inflow_m3 - (c.last_content_m3 - first)).abs() / c.last_content_m3;
+        eprintln!(
+            "  {} committed steps; worst step balance {:.1e} of the content, hand-over {:.1e}; \
+             over the cycle: net inflow {:.4e} m³, content {:.4e} → {:.4e} m³ (min {:.4e}), balance {:.1e}",
+            c.steps,
+            c.worst_step,
+            c.worst_handover,
+            c.net_inflow_m3,
+            first,
+            c.last_content_m3,
+            c.min_content_m3,
+            cycle
+        );
+        assert!(c.steps > 1000);
+        // Each step starts from the content the previous one committed.
+        assert!(c.worst_handover <= 1e-12, "{}", c.worst_handover);
+        assert!(cycle <= 1e-6, "{cycle:e}");
+    }
+}
+
+/// cavitationModel = 0 is today's model: two reference cycles (the CLI's `piston
+/// simulate --cycles 2`) give, bit for bit, the figures of the binary built from main
+/// before the mass-conserving film was wired (0054d65).
+#[test]
+fn reynolds_mode_reproduces_main_bit_for_bit() {
+    use piston_lubrication::simulation::{run_to_periodic, RunOptions};
+    let p = Parameters::default();
+    assert_eq!(p.cavitation_model, 0.0);
+    let options = RunOptions {
+        max_cycles: 2,
+        ..RunOptions::default()
+    };
+    let r = run_to_periodic(&p, &GasForce::reference(&p), &options, |_, _, _| {}).unwrap();
+    let s = &r.summary;
+    for (name, got, main) in [
+        (
+            "frictionPowerLossW",
+            s.friction_power_loss_w,
+            "170.62408713090895",
+        ),
+        ("peakSideForceN", s.peak_side_force_n, "6903.534719175992"),
+        (
+            "minFilmThicknessM",
+            s.min_film_thickness_m,
+            "0.000024997571788982706",
+        ),
+        (
+            "peakLateralKineticEnergyJ",
+            s.peak_lateral_kinetic_energy_j,
+            "0.00005116873905910472",
+        ),
+        (
+            "peakFilmPressurePa",
+            s.peak_film_pressure_pa,
+            "2190450.503521636",
+        ),
+        (
+            "lastCycleChangeM",
+            s.last_cycle_change_m,
+            "0.000027112533294552647",
+        ),
+    ] {
+        let main: f64 = main.parse().unwrap();
+        assert_eq!(
+            got.to_bits(),
+            main.to_bits(),
+            "{name}: {got} vs main {main}"
+        );
+    }
+    for sample in &r.last_cycle {
+        assert_eq!(sample.outputs.oil_filled_fraction, 1.0);
+        assert_eq!(sample.outputs.oil_outflow_m3_s, 0.0);
+    }
+}
+
+/// JFO with a flooded inlet (the default supply) against Reynolds on the reference
+/// engine cycle. They are different models: JFO conserves the oil of an opening gap,
+/// so a film that ruptured while the gap opened must refill before it carries a
+/// squeeze load again, and its cavitated zones shear with θ. The bounds are the
+/// measured differences rounded up (a regression guard, not an accuracy claim); the
+/// per-arc flooded load on this mesh differs by 2.5 % from discretisation alone
+/// (docs/cavitation.md).
+#[test]
+fn flooded_mass_conserving_film_against_reynolds_on_the_reference_cycle() {
+    use piston_lubrication::simulation::{run_to_periodic, RunOptions};
+    let options = RunOptions {
+        max_cycles: 6,
+        ..RunOptions::default()
+    };
+    let rey = Parameters::default();
+    let jfo = Parameters {
+        cavitation_model: 1.0,
+        ..Parameters::default()
+    };
+    let gas = GasForce::reference(&rey);
+    let t0 = std::time::Instant::now();
+    let a = run_to_periodic(&rey, &gas, &options, |_, _, _| {}).unwrap();
+    let t_rey = t0.elapsed().as_secs_f64() / a.summary.cycles as f64;
+    let t0 = std::time::Instant::now();
+    let b = run_to_periodic(&jfo, &gas, &options, |_, _, _| {}).unwrap();
+    let t_jfo = t0.elapsed().as_secs_f64() / b.summary.cycles as f64;
+    let (sa, sb) = (&a.summary, &b.summary);
+    let rel = |x: f64, y: f64| (y - x) / x;
+    let d_fric = rel(sa.friction_power_loss_w, sb.friction_power_loss_w);
+    let d_side = rel(sa.peak_side_force_n, sb.peak_side_force_n);
+    let d_film = rel(sa.min_film_thickness_m, sb.min_film_thickness_m);
+    let filled = b
+        .last_cycle
+        .iter()
+        .map(|s| s.outputs.oil_filled_fraction)
+        .fold(f64::INFINITY, f64::min);
+    eprintln!(
+        "Reynolds: {:.2} W, {:.1} N, {:.3} µm, KE {:.3e} J ({} cycles, periodic {}); \
+         JFO flooded: {:.2} W ({:+.2} %), {:.1} N ({:+.2} %), {:.3} µm ({:+.2} %), KE {:.3e} J, \
+         oil-filled ≥ {filled:.3} ({} cycles, periodic {}); {:.2} s vs {:.2} s per cycle ({:.1}×)",
+        sa.friction_power_loss_w,
+        sa.peak_side_force_n,
+        sa.min_film_thickness_m * 1e6,
+        sa.peak_lateral_kinetic_energy_j,
+        sa.cycles,
+        sa.periodic,
+        sb.friction_power_loss_w,
+        100.0 * d_fric,
+        sb.peak_side_force_n,
+        100.0 * d_side,
+        sb.min_film_thickness_m * 1e6,
+        100.0 * d_film,
+        sb.peak_lateral_kinetic_energy_j,
+        sb.cycles,
+        sb.periodic,
+        t_rey,
+        t_jfo,
+        t_jfo / t_rey
+    );
+    assert!(sb.periodic);
+    // less viscous loss: the cavitated zones shear with θ < 1
+    assert!((-0.12..-0.05).contains(&d_fric), "{d_fric}");
+    assert!(d_side.abs() < 0.04, "{d_side}");
+    assert!(d_film.abs() < 0.05, "{d_film}");
+    assert!(filled > 0.8 && filled < 1.0, "{filled}");
+}
