@@ -57,8 +57,10 @@ with zipfile.ZipFile("target/fmu/PistonLubrication.fmu") as z:
     open(sys.argv[1], "wb").write(z.read("binaries/linux64/PistonLubrication.so"))
 PY
 V="PISTON_UNDER_VALGRIND=1 ROBUSTNESS_QUICK=1 PISTON_FMU_SO=$PWD/$so"
-# 30 sequences: fewer do not reach every exported function, which the test asserts.
-run fuzz robustness_fuzz $V FUZZ_SEQUENCES=30 -- random_call_sequences
+# 40 sequences: fewer do not reach every exported function, which the test asserts (30
+# stopped reaching a successful SetInteger when a fifth of the instances became
+# mass-conserving ones).
+run fuzz robustness_fuzz $V FUZZ_SEQUENCES=40 -- random_call_sequences
 run blobs robustness_values $V -- truncated_bit_flipped
 run memory robustness_memory $V ROBUSTNESS_DOSTEPS=200 --
 if [ -z "${VALGRIND_QUICK:-}" ]; then
