@@ -921,6 +921,17 @@ impl FilmSolver {
     }
 }
 
+/// Every kinematic input of a film call is finite (the time is checked by the
+/// mass-conserving film only, which uses it).
+fn check_kinematics(k: &SkirtKinematics) -> Result<(), SkirtError> {
+    check_input(k.e_top_m, "e_top_m")?;
+    check_input(k.e_bottom_m, "e_bottom_m")?;
+    check_input(k.de_top_m_s, "de_top_m_s")?;
+    check_input(k.de_bottom_m_s, "de_bottom_m_s")?;
+    check_input(k.piston_velocity_m_s, "piston_velocity_m_s")?;
+    check_input(k.skirt_top_depth_m, "skirt_top_depth_m")
+}
+
 fn check_input(v: f64, name: &'static str) -> Result<(), SkirtError> {
     if v.is_finite() {
         Ok(())
@@ -984,12 +995,7 @@ impl FilmSolver {
         if self.jfo.is_some() {
             return self.load_jfo(k);
         }
-        check_input(k.e_top_m, "e_top_m")?;
-        check_input(k.e_bottom_m, "e_bottom_m")?;
-        check_input(k.de_top_m_s, "de_top_m_s")?;
-        check_input(k.de_bottom_m_s, "de_bottom_m_s")?;
-        check_input(k.piston_velocity_m_s, "piston_velocity_m_s")?;
-        check_input(k.skirt_top_depth_m, "skirt_top_depth_m")?;
+        check_kinematics(k)?;
         self.factor_valid = false;
         self.last = *k;
         let free_load = if self.ehd.is_some() {
@@ -1164,12 +1170,7 @@ impl FilmSolver {
     /// ([`JfoFilm::solve`]), the pressure integrated with the FEM's weights, the
     /// Couette shear of each Gauss point scaled by its θ.
     fn load_jfo(&mut self, k: &SkirtKinematics) -> Result<SkirtLoad, SkirtError> {
-        check_input(k.e_top_m, "e_top_m")?;
-        check_input(k.e_bottom_m, "e_bottom_m")?;
-        check_input(k.de_top_m_s, "de_top_m_s")?;
-        check_input(k.de_bottom_m_s, "de_bottom_m_s")?;
-        check_input(k.piston_velocity_m_s, "piston_velocity_m_s")?;
-        check_input(k.skirt_top_depth_m, "skirt_top_depth_m")?;
+        check_kinematics(k)?;
         check_input(k.time_s, "time_s")?;
         self.factor_valid = false;
         self.last = *k;
