@@ -23,6 +23,12 @@
 //! pivoting (`docs/cavitation.md`).
 
 use super::jfo::{call_inputs, positive, JfoError, TimeStep, MAX_PASSES};
+use super::reynolds::dot;
+
+/// Slots per stored band row of half-bandwidth w: the 2w + 1 entries and a zero pad.
+fn band_stride(w: usize) -> usize {
+    2 * w + 2
+}
 
 /// Relative switch tolerance (as in the 1-D solver).
 const SWITCH_TOL: f64 = 1e-12;
@@ -109,13 +115,20 @@ pub struct Jfo2d {
     /// Whether `band` holds the LU factors of the last successful solve's partition.
     factored: bool,
     pressurised: Vec<bool>,
-    /// Band of the system: row r holds columns r − w … r + w.
+    /// Band of the system: row r holds columns r − w … r + w in slots 0..=2w, then one
+    /// slot that stays zero ([`band_stride`]).
     band: Vec<f64>,
+    /// 1 / U_rr of the factors in `band`.
+    inv_pivot: Vec<f64>,
+    /// Old content of each node for the current solve [m] ([`Jfo2d::old_content`]).
+    old: Vec<f64>,
     rhs: Vec<f64>,
     /// Interior unknown index of each node (usize::MAX on the edges).
     unknown: Vec<usize>,
     /// Node of each unknown.
     node_of: Vec<usize>,
+    /// (i, j) of each unknown's node.
+    node_ij: Vec<(u32, u32)>,
     width: usize,
 }
 
@@ -158,6 +171,10 @@ impl Jfo2d {
         }
         let width = nx.min(ny) - 1;
         let m = node_of.len();
+        let node_ij = node_of
+            .iter()
+            .map(|&n| ((n % (nx + 1)) as u32, (n / (nx + 1)) as u32))
+            .collect();
         Ok(Self {
             nx,
             ny,
@@ -177,10 +194,13 @@ impl Jfo2d {
             last_solve: None,
             factored: false,
             pressurised: vec![false; nodes],
-            band: vec![0.0; m * (2 * width + 1)],
+            band: vec![0.0; m * band_stride(width)],
+            inv_pivot: vec![0.0; m],
+            old: vec![0.0; nodes],
             rhs: vec![0.0; m],
             unknown,
             node_of,
+            node_ij,
             width,
         })
     }
@@ -270,24 +290,39 @@ impl Jfo2d {
                 expected: n_gap + n_k,
             });
         }
+        // All samples checked in one pass first (nothing is set on a refusal), so the
+        // loop below carries no error paths.
+        // (v > 0 is false for NaN; the fold has no early exit, so it vectorises)
+        let all_ok = |x: &[f64]| {
+            x.iter()
+                .fold(true, |a, &v| a & (v > 0.0) & (v < f64::INFINITY))
+        };
+        let bad = |v: &f64| !(v.is_finite() && *v > 0.0);
+        for (what, x) in [("gap", gap), ("flow coefficient", k)] {
+            if !all_ok(x) {
+                if let Some(&value) = x.iter().find(|v| bad(v)) {
+                    return Err(JfoError::BadInput { what, value });
+                }
+            }
+        }
+        let (y_ratio, x_ratio) = (dx / dy, self.ax * (dy / dx));
         let (mut gi, mut ki) = (0usize, 0usize);
-        let mean_k = |ki: &mut usize| -> Result<f64, JfoError> {
-            let a = positive("flow coefficient", k[*ki])?;
-            let b = positive("flow coefficient", k[*ki + 1])?;
+        let mean_k = |ki: &mut usize| -> f64 {
+            let (a, b) = (k[*ki], k[*ki + 1]);
             *ki += 2;
-            Ok(0.5 * a + 0.5 * b)
+            0.5 * a + 0.5 * b
         };
         for j in 0..=ny {
             for i in 0..=nx {
-                self.gap[j * (nx + 1) + i] = positive("gap", gap[gi])?;
+                self.gap[j * (nx + 1) + i] = gap[gi];
                 gi += 1;
                 if j < ny {
-                    self.gap_yface[j * (nx + 1) + i] = positive("gap", gap[gi])?;
+                    self.gap_yface[j * (nx + 1) + i] = gap[gi];
                     gi += 1;
-                    self.g_y[j * (nx + 1) + i] = mean_k(&mut ki)? * dx / dy;
+                    self.g_y[j * (nx + 1) + i] = mean_k(&mut ki) * y_ratio;
                 }
                 if i < nx {
-                    self.g_x[j * nx + i] = self.ax * mean_k(&mut ki)? * dy / dx;
+                    self.g_x[j * nx + i] = mean_k(&mut ki) * x_ratio;
                 }
             }
         }
@@ -403,23 +438,36 @@ impl Jfo2d {
     fn substitute(&self, rhs: &mut [f64]) {
         let m = self.node_of.len();
         let w = self.width;
-        let s = 2 * w + 1;
-        for k in 0..m {
-            let last = (k + w).min(m - 1);
-            for r in k + 1..=last {
-                let f = self.band[r * s + (k + w - r)];
-                if f != 0.0 {
-                    rhs[r] -= f * rhs[k];
-                }
-            }
+        let s = band_stride(w);
+        // Forward, row by row: row r of L is the contiguous slots w − (r − lo)..w. The
+        // entry of the row just solved is subtracted last, so the sum over the others
+        // does not wait for it (the rows form one dependency chain).
+        for r in 1..m {
+            let lo = r.saturating_sub(w);
+            let row = &self.band[r * s + w - (r - lo)..r * s + w];
+            let (near, far) = row.split_last().unwrap_or((&0.0, &[]));
+            let sum = dot(far, &rhs[lo..r - 1]);
+            rhs[r] = (rhs[r] - sum) - near * rhs[r - 1];
         }
+        self.back_substitute(rhs);
+    }
+
+    /// Back substitution U x = y in place, row by row (row k of U is the contiguous
+    /// slots w + 1..), the just-solved neighbour's term last as in [`Self::substitute`].
+    fn back_substitute(&self, rhs: &mut [f64]) {
+        let m = self.node_of.len();
+        let w = self.width;
+        let s = band_stride(w);
         for k in (0..m).rev() {
             let last = (k + w).min(m - 1);
-            let mut v = rhs[k];
-            for c in k + 1..=last {
-                v -= self.band[k * s + (c + w - k)] * rhs[c];
-            }
-            rhs[k] = v / self.band[k * s + w];
+            let row = &self.band[k * s + w + 1..k * s + w + 1 + (last - k)];
+            rhs[k] = match row.split_first() {
+                Some((near, far)) => {
+                    let sum = dot(far, &rhs[k + 2..=last]);
+                    ((rhs[k] - sum) - near * rhs[k + 1]) * self.inv_pivot[k]
+                }
+                None => rhs[k] * self.inv_pivot[k],
+            };
         }
     }
 
@@ -494,6 +542,16 @@ impl Jfo2d {
         }
     }
 
+    /// Fills `old` with [`Self::old_content`] of the interior nodes (once per solve: it
+    /// does not change between active-set passes).
+    fn fill_old_content(&mut self, inv_dt: f64) {
+        let mut old = std::mem::take(&mut self.old);
+        for &n in &self.node_of {
+            old[n] = self.old_content(n, inv_dt);
+        }
+        self.old = old;
+    }
+
     /// Pressure at the nodes [Pa].
     pub fn pressure_pa(&self) -> &[f64] {
         &self.pressure
@@ -512,7 +570,7 @@ impl Jfo2d {
     fn add_if(&mut self, with_matrix: bool, r: usize, c: usize, v: f64) {
         if with_matrix {
             let w = self.width;
-            self.band[r * (2 * w + 1) + (c + w - r)] += v;
+            self.band[r * band_stride(w) + (c + w - r)] += v;
         }
     }
 
@@ -555,13 +613,14 @@ impl Jfo2d {
     ) -> Result<Jfo2dStep, JfoError> {
         self.last_solve = None;
         let half_u = 0.5 * u_m_s;
+        self.fill_old_content(inv_dt);
         for passes in done + 1..=MAX_PASSES {
             self.assemble(half_u, inv_dt, true);
             self.factor_and_solve()?;
             if !self.take_solution_and_switch() {
                 self.factored = true;
                 self.last_solve = Some((u_m_s, supply_m, inv_dt));
-                return Ok(self.balance(half_u, inv_dt, passes, passes - done));
+                return Ok(self.balance(half_u, passes, passes - done));
             }
         }
         Err(JfoError::NotConverged(MAX_PASSES))
@@ -616,6 +675,7 @@ impl Jfo2d {
             return self.solve(u_m_s, supply_m, step);
         }
         let half_u = 0.5 * u_m_s;
+        self.fill_old_content(inv_dt);
         self.assemble(half_u, inv_dt, false);
         let mut rhs = std::mem::take(&mut self.rhs);
         self.substitute(&mut rhs);
@@ -624,7 +684,7 @@ impl Jfo2d {
             self.factored = false;
             return self.active_set_passes(u_m_s, supply_m, inv_dt, 1);
         }
-        Ok(self.balance(half_u, inv_dt, 1, 0))
+        Ok(self.balance(half_u, 1, 0))
     }
 
     /// Assembles the right-hand side and, with `with_matrix`, the band.
@@ -637,7 +697,7 @@ impl Jfo2d {
         }
         for r in 0..self.node_of.len() {
             let n = self.node_of[r];
-            let (i, j) = (n % (nx + 1), n / (nx + 1));
+            let (i, j) = (self.node_ij[r].0 as usize, self.node_ij[r].1 as usize);
             // Without sliding a steady cavitated node has neither transport nor storage:
             // the problem leaves its θ undetermined (p = 0 there whatever θ is), so it is
             // held at the committed value (an identity row; no other row refers to it).
@@ -646,7 +706,7 @@ impl Jfo2d {
                 self.rhs[r] = self.theta_old[n];
                 continue;
             }
-            let mut b = inv_dt * area * self.old_content(n, inv_dt);
+            let mut b = inv_dt * area * self.old[n];
             if inv_dt == 0.0 && self.pressurised[n] && self.use_rate {
                 b -= area * self.gap_rate[n];
             }
@@ -696,7 +756,7 @@ impl Jfo2d {
     fn factor_and_solve(&mut self) -> Result<(), JfoError> {
         let m = self.node_of.len();
         let w = self.width;
-        let s = 2 * w + 1;
+        let s = band_stride(w);
         for k in 0..m {
             let piv = self.band[k * s + w];
             if !(piv.is_finite() && piv != 0.0) {
@@ -704,8 +764,12 @@ impl Jfo2d {
             }
             // one division per pivot, not per row (the row loop waited on it)
             let inv_piv = 1.0 / piv;
+            self.inv_pivot[k] = inv_piv;
             let last = (k + w).min(m - 1);
-            let len = last - k;
+            // The pivot row's U part, w entries, plus the zero pad slot when the band is
+            // full width: an even length of w + 1 = 12 on the default arc, so the row
+            // update has no scalar tail (the pad adds 0 to an entry inside the band).
+            let len = if last == k + w { w + 1 } else { last - k };
             for r in k + 1..=last {
                 // Row k lies before row r in memory: split so both can be borrowed.
                 let (head, tail) = self.band.split_at_mut(r * s);
@@ -722,19 +786,14 @@ impl Jfo2d {
                 self.rhs[r] -= f * self.rhs[k];
             }
         }
-        for k in (0..m).rev() {
-            let last = (k + w).min(m - 1);
-            let mut v = self.rhs[k];
-            for c in k + 1..=last {
-                v -= self.band[k * s + (c + w - k)] * self.rhs[c];
-            }
-            self.rhs[k] = v / self.band[k * s + w];
-        }
+        let mut rhs = std::mem::take(&mut self.rhs);
+        self.back_substitute(&mut rhs);
+        self.rhs = rhs;
         Ok(())
     }
 
     /// Edge fluxes, content and load after a converged solve.
-    fn balance(&self, half_u: f64, inv_dt: f64, passes: usize, factorisations: usize) -> Jfo2dStep {
+    fn balance(&self, half_u: f64, passes: usize, factorisations: usize) -> Jfo2dStep {
         let (nx, ny, dx, dy) = (self.nx, self.ny, self.dx, self.dy);
         let p = &self.pressure;
         // y-face flux (+y) between (i, j) and (i, j+1), times Δx.
@@ -770,7 +829,7 @@ impl Jfo2d {
         for &n in &self.node_of {
             filled += self.theta[n];
             content += self.theta[n] * self.gap[n];
-            old += self.old_content(n, inv_dt);
+            old += self.old[n];
             load += p[n];
             wet += usize::from(self.pressurised[n]);
         }

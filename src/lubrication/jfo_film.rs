@@ -271,7 +271,6 @@ const MIN_TRANSPORT_SHARE: f64 = 0.1;
 #[derive(Debug, Clone)]
 pub(super) struct JfoFilm {
     arcs: Vec<Jfo2d>,
-    length_m: f64,
     supply_m: f64,
     committed_time_s: Option<f64>,
     committed_step_s: f64,
@@ -309,16 +308,19 @@ struct ArcSamples {
     /// floor; the y-face entries are not used).
     rate_factor: Vec<f64>,
     k_points: Vec<GapPoint>,
+    /// Per node: its gap sample ([`node_sample`]).
+    node_at: Vec<u32>,
     gap: Vec<f64>,
     k: Vec<f64>,
 }
 
-/// One sample point: α [rad], y' [m], cos α and c + Δr(α, y') [m] (the gap at zero
-/// eccentricity in a round bore).
+/// One sample point: α [rad], y' [m], y'/L [1], cos α and c + Δr(α, y') [m] (the gap at
+/// zero eccentricity in a round bore).
 #[derive(Debug, Clone, Copy)]
 struct GapPoint {
     alpha: f64,
     y: f64,
+    axial_fraction: f64,
     cos_alpha: f64,
     base_m: f64,
 }
@@ -328,16 +330,17 @@ impl GapPoint {
         Self {
             alpha,
             y,
+            axial_fraction: y / geometry.length_m,
             cos_alpha: alpha.cos(),
             base_m: geometry.clearance_m + geometry.gap_change_m(alpha, y).0,
         }
     }
 
-    /// The gap h [m] at this point: [`SkirtGeometry::thickness_m`], evaluated in the
-    /// same order of operations.
+    /// The gap h [m] at this point: [`SkirtGeometry::thickness_m`] with y'/L taken from
+    /// the set-up (no division per point; equal to it within rounding).
     fn gap_m(&self, geometry: &SkirtGeometry, k: &SkirtKinematics) -> f64 {
-        let h =
-            self.base_m - geometry.eccentricity_m(self.y, k.e_top_m, k.e_bottom_m) * self.cos_alpha;
+        let e = k.e_top_m + (k.e_bottom_m - k.e_top_m) * self.axial_fraction;
+        let h = self.base_m - e * self.cos_alpha;
         match geometry.bore() {
             Some(b) => h + b.deviation_m(self.alpha, k.skirt_top_depth_m + self.y).0,
             None => h,
@@ -368,7 +371,6 @@ impl JfoFilm {
         system: &ReynoldsSystem,
         geometry: &SkirtGeometry,
         radius_m: f64,
-        length_m: f64,
         supply_m: f64,
     ) -> Result<Self, SkirtError> {
         let mut arcs = Vec::new();
@@ -424,7 +426,11 @@ impl JfoFilm {
                     }
                 }
                 debug_assert_eq!(y_face.len(), gp.len());
+                let node_at = (0..s.node_count())
+                    .map(|n| node_sample(n, nx1, ny) as u32)
+                    .collect();
                 ArcSamples {
+                    node_at,
                     rate_factor: vec![0.0; gp.len()],
                     y_face,
                     gap: vec![0.0; gp.len()],
@@ -436,7 +442,6 @@ impl JfoFilm {
             .collect();
         Ok(Self {
             arcs,
-            length_m,
             supply_m,
             committed_time_s: None,
             committed_step_s: 0.0,
@@ -496,7 +501,6 @@ impl JfoFilm {
             rate_form: true,
             ..JfoBalance::default()
         };
-        let l = self.length_m;
         let inv_12mu = 1.0 / (12.0 * f.viscosity_pa_s);
         let inv_sigma = 1.0 / f.sigma_m;
         for (s, smp) in self.arcs.iter_mut().zip(&mut self.samples) {
@@ -524,18 +528,16 @@ impl JfoFilm {
                 *c = f.flow.phi_x(h * inv_sigma) * hr * hr * hr * inv_12mu;
             }
             s.set_film_sampled(&smp.gap, &smp.k).map_err(jfo_err)?;
-            let nx1 = s.nx() + 1;
-            let ny = s.ny();
             let (gap_samples, rate_factor) = (&smp.gap_points, &smp.rate_factor);
+            let node_at = &smp.node_at;
             s.set_gap_rate_nodes(|n| {
-                let at = node_sample(n, nx1, ny);
+                let at = node_at[n] as usize;
                 let (p, phi_c) = (&gap_samples[at], rate_factor[at]);
                 if phi_c == 0.0 {
                     return 0.0;
                 }
-                // the node's α and y′ from its sample point (no division per node)
-                let (alpha, y) = (p.alpha, p.y);
-                let frac = y / l;
+                // the node's α, y′ and y′/L from its sample point (no division per node)
+                let (alpha, y, frac) = (p.alpha, p.y, p.axial_fraction);
                 let de = (1.0 - frac) * k.de_top_m_s + frac * k.de_bottom_m_s;
                 let liner_slope = f
                     .geometry
@@ -620,7 +622,6 @@ impl JfoFilm {
                 "rate derivatives asked for without a solve at those kinematics".into(),
             ));
         };
-        let l = self.length_m;
         for bottom in [false, true] {
             let out = if bottom {
                 &mut self.dp_bottom
@@ -629,17 +630,11 @@ impl JfoFilm {
             };
             out.fill(0.0);
             for (a, (s, smp)) in self.arcs.iter().zip(&self.samples).enumerate() {
-                let nx1 = s.nx() + 1;
-                let ny = s.ny();
-                let dy = s.spacing().1;
                 // the samples of the last set-up, which was at these kinematics
                 let rate = |n: usize| {
-                    let at = node_sample(n, nx1, ny);
-                    let y = (n / nx1) as f64 * dy;
-                    let frac = y / l;
-                    -smp.rate_factor[at]
-                        * smp.gap_points[at].cos_alpha
-                        * if bottom { frac } else { 1.0 - frac }
+                    let at = smp.node_at[n] as usize;
+                    let (p, frac) = (&smp.gap_points[at], smp.gap_points[at].axial_fraction);
+                    -smp.rate_factor[at] * p.cos_alpha * if bottom { frac } else { 1.0 - frac }
                 };
                 s.pressure_rate_response(rate, step, &mut self.work, &mut self.node_dp)
                     .map_err(jfo_err)?;
@@ -829,11 +824,12 @@ mod tests {
             .all(|n| n.pressure_pa == 0.0));
     }
 
-    /// The cached sample points give, bit for bit, `SkirtGeometry::thickness_m` at every
-    /// point of an arc's film set-up, for a measured skirt table (drop, ovality, hot
-    /// growth) in a distorted bore, at several eccentricities, tilts and depths.
+    /// The cached sample points give `SkirtGeometry::thickness_m` within rounding (a few
+    /// units in the last place of the clearance) at every point of an arc's film
+    /// set-up, for a measured skirt table (drop, ovality, hot growth) in a distorted
+    /// bore, at several eccentricities, tilts and depths.
     #[test]
-    fn cached_sample_gaps_are_the_geometry_s_thickness_bit_for_bit() {
+    fn cached_sample_gaps_are_the_geometry_s_thickness() {
         let p = Parameters::default();
         let (l, r) = (p.skirt_length, p.piston_radius);
         let mut profile =
@@ -868,7 +864,7 @@ mod tests {
             .with_bore(Some(Arc::new(bore)));
         let arc = Jfo2d::new(2.0 * r * p.skirt_half_angle, l, 12, 20, 1.0).unwrap();
         let (gp, kp) = arc.film_points();
-        let mut checked = 0;
+        let (mut checked, mut worst) = (0, 0.0f64);
         for (e_t, e_b, depth) in [(1e-5, -2e-5, 0.01), (-3e-5, 2.5e-5, 0.08), (0.0, 0.0, 0.12)] {
             let k = kin(e_t, e_b, 0.0, 0.0, 5.0, 0.0);
             let k = SkirtKinematics {
@@ -879,11 +875,18 @@ mod tests {
                 let alpha = -p.skirt_half_angle + x / r;
                 let cached = GapPoint::new(&g, alpha, y).gap_m(&g, &k);
                 let direct = g.thickness_m(alpha, y, e_t, e_b, depth);
-                assert_eq!(cached.to_bits(), direct.to_bits(), "α = {alpha}, y = {y}");
+                // y'/L from the set-up instead of (e_b − e_t) y'/L: rounding only
+                let ulp = f64::EPSILON * p.clearance;
+                assert!(
+                    (cached - direct).abs() <= 4.0 * ulp,
+                    "α = {alpha}, y = {y}: {cached} vs {direct}"
+                );
+                worst = worst.max((cached - direct).abs() / ulp);
                 checked += 1;
             }
         }
         assert!(checked > 3000, "{checked}");
+        println!("largest difference {worst} units of ε·clearance");
     }
 
     fn kin(e_t: f64, e_b: f64, de_t: f64, de_b: f64, u: f64, t: f64) -> SkirtKinematics {

@@ -161,7 +161,7 @@ impl Block {
 /// Σ a_k b_k over `a` (and the same length of `b`), in four interleaved partial sums (a
 /// fixed order, so results are reproducible; the lanes break the add latency chain).
 #[inline(always)]
-fn dot(a: &[f64], b: &[f64]) -> f64 {
+pub(super) fn dot(a: &[f64], b: &[f64]) -> f64 {
     let n = a.len();
     let b = &b[..n];
     let mut acc = [0.0f64; 4];
@@ -173,9 +173,17 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
         acc[3] += a[k + 3] * b[k + 3];
         k += 4;
     }
-    while k < n {
-        acc[k & 3] += a[k] * b[k];
-        k += 1;
+    // The remainder k = 4q + j goes to lane j, spelt out: an array indexed by k & 3
+    // kept the lanes in memory (the same sums in the same order).
+    let rest = n - k;
+    if rest > 0 {
+        acc[0] += a[k] * b[k];
+    }
+    if rest > 1 {
+        acc[1] += a[k + 1] * b[k + 1];
+    }
+    if rest > 2 {
+        acc[2] += a[k + 2] * b[k + 2];
     }
     (acc[0] + acc[1]) + (acc[2] + acc[3])
 }

@@ -446,7 +446,6 @@ impl FilmSolver {
                 &system,
                 &geometry,
                 p.piston_radius,
-                p.skirt_length,
                 p.oil_supply_thickness,
             )?))
         } else {
