@@ -30,6 +30,30 @@ fn band_stride(w: usize) -> usize {
     2 * w + 2
 }
 
+/// Whether every entry is positive and finite. Fast path: a sum and a minimum in four
+/// lanes (vectorised; NaN or ±∞ make the sum non-finite, a non-positive entry the
+/// minimum); only when that fails (or a sum of huge entries overflows) the exact test.
+fn all_positive_finite(x: &[f64]) -> bool {
+    let (mut sum, mut min) = ([0.0f64; 4], [f64::INFINITY; 4]);
+    let chunks = x.chunks_exact(4);
+    let rest = chunks.remainder();
+    for c in chunks {
+        for l in 0..4 {
+            sum[l] += c[l];
+            min[l] = if c[l] < min[l] { c[l] } else { min[l] };
+        }
+    }
+    for &v in rest {
+        sum[0] += v;
+        min[0] = if v < min[0] { v } else { min[0] };
+    }
+    let total = (sum[0] + sum[1]) + (sum[2] + sum[3]);
+    let lowest = min
+        .iter()
+        .fold(f64::INFINITY, |a, &b| if b < a { b } else { a });
+    (total.is_finite() && lowest > 0.0) || x.iter().all(|&v| v > 0.0 && v < f64::INFINITY)
+}
+
 /// Relative switch tolerance (as in the 1-D solver).
 const SWITCH_TOL: f64 = 1e-12;
 
@@ -290,22 +314,17 @@ impl Jfo2d {
                 expected: n_gap + n_k,
             });
         }
-        // All samples checked in one pass first (nothing is set on a refusal), so the
-        // loop below carries no error paths.
-        // (v > 0 is false for NaN; the fold has no early exit, so it vectorises)
-        let all_ok = |x: &[f64]| {
-            x.iter()
-                .fold(true, |a, &v| a & (v > 0.0) & (v < f64::INFINITY))
-        };
-        let bad = |v: &f64| !(v.is_finite() && *v > 0.0);
+        let (y_ratio, x_ratio) = (dx / dy, self.ax * (dy / dx));
+        // Every sample must be positive and finite, checked before anything is set.
         for (what, x) in [("gap", gap), ("flow coefficient", k)] {
-            if !all_ok(x) {
-                if let Some(&value) = x.iter().find(|v| bad(v)) {
-                    return Err(JfoError::BadInput { what, value });
-                }
+            if !all_positive_finite(x) {
+                let value = x.iter().copied().find(|&v| !(v > 0.0 && v < f64::INFINITY));
+                return Err(JfoError::BadInput {
+                    what,
+                    value: value.unwrap_or(f64::NAN),
+                });
             }
         }
-        let (y_ratio, x_ratio) = (dx / dy, self.ax * (dy / dx));
         let (mut gi, mut ki) = (0usize, 0usize);
         let mean_k = |ki: &mut usize| -> f64 {
             let (a, b) = (k[*ki], k[*ki + 1]);
@@ -770,20 +789,23 @@ impl Jfo2d {
             // full width: an even length of w + 1 = 12 on the default arc, so the row
             // update has no scalar tail (the pad adds 0 to an entry inside the band).
             let len = if last == k + w { w + 1 } else { last - k };
-            for r in k + 1..=last {
-                // Row k lies before row r in memory: split so both can be borrowed.
-                let (head, tail) = self.band.split_at_mut(r * s);
-                let lk = k + w - r;
-                let f = tail[lk] * inv_piv;
+            // Row k lies before the rows it updates: split once per pivot.
+            let (head, tail) = self.band.split_at_mut((k + 1) * s);
+            let src = &head[k * s + w + 1..k * s + w + 1 + len];
+            let (rhs_head, rhs_tail) = self.rhs.split_at_mut(k + 1);
+            let rk = rhs_head[k];
+            let rows = tail.chunks_exact_mut(s).zip(&mut rhs_tail[..last - k]);
+            // row k + j holds column k in slot w − j
+            for (lk, (row, rr)) in (0..w).rev().zip(rows) {
+                let f = row[lk] * inv_piv;
                 if f == 0.0 {
                     continue;
                 }
-                tail[lk] = f;
-                let src = &head[k * s + w + 1..k * s + w + 1 + len];
-                for (d, &x) in tail[lk + 1..lk + 1 + len].iter_mut().zip(src) {
+                row[lk] = f;
+                for (d, &x) in row[lk + 1..lk + 1 + len].iter_mut().zip(src) {
                     *d -= f * x;
                 }
-                self.rhs[r] -= f * self.rhs[k];
+                *rr -= f * rk;
             }
         }
         let mut rhs = std::mem::take(&mut self.rhs);

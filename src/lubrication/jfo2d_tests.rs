@@ -540,3 +540,44 @@ fn skirt_arcs_fed_with_the_product_geometry_match_the_reynolds_film_solver() -> 
     }
     Ok(())
 }
+
+/// The film set-up refuses a non-positive or non-finite sample anywhere in either array,
+/// naming the array and the value, and accepts huge finite ones (whose sum overflows the
+/// fast check's sum).
+#[test]
+fn bad_film_samples_are_refused_by_name_and_value() {
+    let mut s = Jfo2d::new(W, L, 6, 10, 1.0).unwrap();
+    let (gp, kp) = s.film_points();
+    let gap: Vec<f64> = gp.iter().map(|&(_, y)| gap(y)).collect();
+    let k = vec![k_of(H0); kp.len()];
+    assert!(s.set_film_sampled(&gap, &k).is_ok());
+    let huge = vec![1e307; kp.len()];
+    assert!(s.set_film_sampled(&gap, &huge).is_ok(), "huge but finite");
+    let mut refused = 0;
+    for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY, 0.0, -1e-6] {
+        for (in_gap, at) in [
+            (true, 0),
+            (true, gp.len() - 1),
+            (false, 3),
+            (false, kp.len() - 1),
+        ] {
+            let (mut g, mut c) = (gap.clone(), k.clone());
+            if in_gap {
+                g[at] = bad;
+            } else {
+                c[at] = bad;
+            }
+            match s.set_film_sampled(&g, &c) {
+                Err(JfoError::BadInput { what, value }) => {
+                    assert_eq!(what, if in_gap { "gap" } else { "flow coefficient" });
+                    assert!(value == bad || (value.is_nan() && bad.is_nan()), "{value}");
+                    refused += 1;
+                }
+                other => panic!("{bad} at {at} (gap: {in_gap}): {other:?}"),
+            }
+        }
+    }
+    assert_eq!(refused, 20);
+    // the patch is usable again after a refusal
+    assert!(s.set_film_sampled(&gap, &k).is_ok());
+}
