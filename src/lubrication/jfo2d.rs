@@ -144,7 +144,8 @@ pub struct Jfo2d {
     band: Vec<f64>,
     /// 1 / U_rr of the factors in `band`.
     inv_pivot: Vec<f64>,
-    /// Old content of each node for the current solve [m] ([`Jfo2d::old_content`]).
+    /// Old content of each interior node for the current solve [m]
+    /// ([`Jfo2d::old_content`]; the edge entries are not used).
     old: Vec<f64>,
     rhs: Vec<f64>,
     /// Interior unknown index of each node (usize::MAX on the edges).
@@ -453,7 +454,8 @@ impl Jfo2d {
         Ok(())
     }
 
-    /// Solves with the factors in `band` (as left by `factor_and_solve`), in place.
+    /// Solves with the factors in `band` and `inv_pivot` (as left by `factor_and_solve`),
+    /// in place.
     fn substitute(&self, rhs: &mut [f64]) {
         let m = self.node_of.len();
         let w = self.width;
@@ -464,9 +466,11 @@ impl Jfo2d {
         for r in 1..m {
             let lo = r.saturating_sub(w);
             let row = &self.band[r * s + w - (r - lo)..r * s + w];
-            let (near, far) = row.split_last().unwrap_or((&0.0, &[]));
-            let sum = dot(far, &rhs[lo..r - 1]);
-            rhs[r] = (rhs[r] - sum) - near * rhs[r - 1];
+            // r ≥ 1 and w ≥ 1: the row has at least the neighbour's entry
+            if let Some((near, far)) = row.split_last() {
+                let sum = dot(far, &rhs[lo..r - 1]);
+                rhs[r] = (rhs[r] - sum) - near * rhs[r - 1];
+            }
         }
         self.back_substitute(rhs);
     }
@@ -787,7 +791,9 @@ impl Jfo2d {
             let last = (k + w).min(m - 1);
             // The pivot row's U part, w entries, plus the zero pad slot when the band is
             // full width: an even length of w + 1 = 12 on the default arc, so the row
-            // update has no scalar tail (the pad adds 0 to an entry inside the band).
+            // update has no scalar tail (the pad subtracts f·0 from an entry inside the
+            // band, or beyond the matrix in the last rows, where nothing reads it; with a
+            // non-finite f the next pivot check fails anyway).
             let len = if last == k + w { w + 1 } else { last - k };
             // Row k lies before the rows it updates: split once per pivot.
             let (head, tail) = self.band.split_at_mut((k + 1) * s);
@@ -866,6 +872,132 @@ impl Jfo2d {
             oil_filled_fraction: filled / self.node_of.len() as f64,
             passes,
             factorisations,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A small linear congruential generator (reproducible test data).
+    fn lcg(state: &mut u64) -> f64 {
+        *state = state
+            .wrapping_mul(6_364_136_223_846_793_005)
+            .wrapping_add(1_442_695_040_888_963_407);
+        (*state >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    /// Gaussian elimination without pivoting on a dense copy.
+    fn dense_solve(mut a: Vec<Vec<f64>>, mut b: Vec<f64>) -> Vec<f64> {
+        let m = b.len();
+        for k in 0..m {
+            for r in k + 1..m {
+                let f = a[r][k] / a[k][k];
+                for c in k..m {
+                    let x = a[k][c];
+                    a[r][c] -= f * x;
+                }
+                b[r] -= f * b[k];
+            }
+        }
+        for k in (0..m).rev() {
+            let v = b[k] - (k + 1..m).map(|c| a[k][c] * b[c]).sum::<f64>();
+            b[k] = v / a[k][k];
+        }
+        b
+    }
+
+    /// The padded banded LU and both substitutions against dense elimination, on random
+    /// diagonally dominant band matrices with many zero entries and both pivot signs,
+    /// for patches from one unknown to the default arc; the pad slots stay zero.
+    #[test]
+    fn padded_band_lu_and_substitutions_match_dense_elimination() {
+        let mut seed = 12_345u64;
+        let mut checked = 0;
+        for (nx, ny) in [
+            (2, 2),
+            (3, 2),
+            (2, 7),
+            (7, 2),
+            (4, 4),
+            (5, 9),
+            (12, 20),
+            (20, 12),
+        ] {
+            for trial in 0..4 {
+                let mut s = Jfo2d::new(1.0, 1.0, nx, ny, 1.0).unwrap();
+                let (m, w) = (s.node_of.len(), s.width);
+                let st = band_stride(w);
+                s.band.fill(0.0);
+                let mut dense = vec![vec![0.0; m]; m];
+                for r in 0..m {
+                    let mut off = 0.0;
+                    for c in r.saturating_sub(w)..=(r + w).min(m - 1) {
+                        if c != r {
+                            let v = if lcg(&mut seed) < 0.3 {
+                                0.0
+                            } else {
+                                lcg(&mut seed) - 0.5
+                            };
+                            off += v.abs();
+                            s.band[r * st + c + w - r] = v;
+                            dense[r][c] = v;
+                        }
+                    }
+                    let d = (off + 0.5 + lcg(&mut seed)) * if trial % 2 == 0 { 1.0 } else { -1.0 };
+                    s.band[r * st + w] = d;
+                    dense[r][r] = d;
+                }
+                let b: Vec<f64> = (0..m).map(|_| lcg(&mut seed) - 0.5).collect();
+                s.rhs.copy_from_slice(&b);
+                s.factor_and_solve().unwrap();
+                let close = |x: &[f64], y: &[f64]| {
+                    x.iter()
+                        .zip(y)
+                        .all(|(a, b)| (a - b).abs() <= 1e-12 * (1.0 + b.abs()))
+                };
+                assert!(close(&s.rhs, &dense_solve(dense.clone(), b)), "{nx} x {ny}");
+                assert!(
+                    (0..m).all(|r| s.band[r * st + 2 * w + 1].to_bits() == 0),
+                    "pad"
+                );
+                let b2: Vec<f64> = (0..m).map(|_| lcg(&mut seed) - 0.5).collect();
+                let mut x = b2.clone();
+                s.substitute(&mut x);
+                assert!(close(&x, &dense_solve(dense, b2)), "substitute {nx} x {ny}");
+                checked += 1;
+            }
+        }
+        assert_eq!(checked, 32);
+    }
+
+    /// The fast check accepts only positive finite entries, at every position of short
+    /// and huge arrays (whose sum overflows) and for every kind of bad value.
+    #[test]
+    fn all_positive_finite_refuses_every_bad_value_anywhere() {
+        let bad = [
+            f64::NAN,
+            -f64::NAN,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            0.0,
+            -0.0,
+            -5e-324,
+            -1.0,
+        ];
+        for len in 0..13 {
+            for pos in 0..len {
+                for v in bad {
+                    for fill in [1.0, 1e308] {
+                        let mut x = vec![fill; len];
+                        x[pos] = v;
+                        assert!(!all_positive_finite(&x), "{len} {pos} {v} {fill}");
+                    }
+                }
+            }
+            assert!(all_positive_finite(&vec![5e-324; len]));
+            assert!(all_positive_finite(&vec![f64::MAX; len]));
         }
     }
 }
