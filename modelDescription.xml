@@ -2,7 +2,7 @@
 <fmiModelDescription
   fmiVersion="2.0"
   modelName="PistonLubrication"
-  guid="{62086507-13f7-9c7d-24f4-378288214120}"
+  guid="{e97a3878-83d7-188c-0217-19d1a5474d67}"
   description="Piston skirt tribodynamics: average Reynolds equation (Patir-Cheng flow factors, Greenwood-Tripp contact) on the skirt coupled to a crank-rod-piston multibody model"
   version="0.1.0"
   generationTool="piston-lubrication 0.1.0 (fmu::model_description_xml)"
@@ -14,7 +14,7 @@
     canGetAndSetFMUstate="true"
     canSerializeFMUstate="true"
     canNotUseMemoryManagementFunctions="true"
-    canInterpolateInputs="false"
+    canInterpolateInputs="true"
     maxOutputDerivativeOrder="0"
     canRunAsynchronuously="false"
     canBeInstantiatedOnlyOncePerProcess="false"

@@ -4,26 +4,43 @@
 //! meshAxial = 10, tolerance = 1e-4), and the default with the elastic skirt
 //! (elasticSkirt = true, the reference compliance), and the default with the
 //! mass-conserving film fully flooded (cavitationModel = 1; issue 13's cost target is
-//! its ratio to `default` in the same run). Prints film solves per cycle and the
+//! its ratio to `default` in the same run); `default_linear_gas` and
+//! `jfo_flooded_linear_gas` take the gas force linear over each step instead of held (an
+//! FMI importer sending input derivatives). Prints film solves per cycle and the
 //! real-time factor (wall time / 71.4 ms). Run: `cargo bench --bench cycle`.
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use piston_lubrication::gas::GasForce;
-use piston_lubrication::model::{Inputs, PistonModel};
+use piston_lubrication::model::{InputRates, Inputs, PistonModel};
 use piston_lubrication::params::Parameters;
 use piston_lubrication::simulation::{run_to_periodic, RunOptions};
 use std::hint::black_box;
 use std::time::Instant;
 
-fn one_cycle(model: &mut PistonModel, gas: &GasForce, omega: f64) {
+/// One 720° cycle at 0.5° steps, the gas force held over each step, or with `linear`
+/// interpolated to its value at the step's end (what an FMI importer that sends input
+/// derivatives does).
+fn one_cycle(model: &mut PistonModel, gas: &GasForce, omega: f64, linear: bool) {
     let dt = 0.5f64.to_radians() / omega;
     for _ in 0..1440 {
         let theta = model.outputs().crank_angle_rad;
+        let g0 = gas.force_n(theta);
         let inputs = Inputs {
             crank_speed_rad_s: omega,
-            gas_force_n: gas.force_n(theta),
+            gas_force_n: g0,
         };
-        if model.set_inputs(inputs).is_err() || model.advance_to(model.time() + dt).is_err() {
+        let rates = InputRates {
+            gas_force_rate_n_s: if linear {
+                (gas.force_n(theta + omega * dt) - g0) / dt
+            } else {
+                0.0
+            },
+            ..InputRates::default()
+        };
+        if model.set_inputs(inputs).is_err()
+            || model.set_input_rates(rates).is_err()
+            || model.advance_to(model.time() + dt).is_err()
+        {
             panic!("cycle failed at t = {}", model.time());
         }
     }
@@ -40,11 +57,13 @@ fn bench(c: &mut Criterion) {
     elastic.elastic_skirt = 1.0;
     let mut jfo = Parameters::reference_engine();
     jfo.cavitation_model = 1.0;
-    for (name, p) in [
-        ("default", Parameters::reference_engine()),
-        ("fast", fast),
-        ("elastic", elastic),
-        ("jfo_flooded", jfo),
+    for (name, p, linear) in [
+        ("default", Parameters::reference_engine(), false),
+        ("fast", fast, false),
+        ("elastic", elastic, false),
+        ("jfo_flooded", jfo.clone(), false),
+        ("default_linear_gas", Parameters::reference_engine(), true),
+        ("jfo_flooded_linear_gas", jfo, true),
     ] {
         let gas = GasForce::reference(&p);
         let options = RunOptions {
@@ -58,7 +77,7 @@ fn bench(c: &mut Criterion) {
         let mut probe = warm.clone();
         let e0 = probe.force_evaluations();
         let t0 = Instant::now();
-        one_cycle(&mut probe, &gas, omega);
+        one_cycle(&mut probe, &gas, omega, linear);
         let wall = t0.elapsed().as_secs_f64();
         let solves = probe.force_evaluations() - e0;
         if let Some(t) = probe.elastic_totals() {
@@ -79,7 +98,7 @@ fn bench(c: &mut Criterion) {
         group.bench_function(name, |b| {
             b.iter(|| {
                 let mut m = warm.clone();
-                one_cycle(&mut m, &gas, omega);
+                one_cycle(&mut m, &gas, omega, linear);
                 black_box(m.outputs())
             })
         });

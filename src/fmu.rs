@@ -19,7 +19,7 @@ use crate::model::variables::{
     all_variables, Causality, InputId, Slot, StringParamId, VarType, Variability, Variable,
     REFERENCE_CRANK_SPEED, SIGNALS,
 };
-use crate::model::{Inputs, ModelError, PistonModel, SkirtTables, Snapshot};
+use crate::model::{InputRates, Inputs, ModelError, PistonModel, SkirtTables, Snapshot};
 use crate::params::{ParamError, ParamSpec, Parameters, PARAMETERS};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -43,6 +43,20 @@ pub const GAS_FORCE_LIMIT_N: f64 = 1e8;
 pub const MAX_STEP_CRANK_ANGLE_RAD: f64 = 100.0 * CYCLE_ANGLE_RAD;
 /// Largest communication step accepted at any crank speed, one hour [s].
 pub const MAX_STEP_SIZE_S: f64 = 3600.0;
+
+/// Largest |d crankSpeed/dt| accepted by fmi2SetRealInputDerivatives [rad/s²] (from rest
+/// to the speed limit in 0.2 ms).
+pub const CRANK_ACCELERATION_LIMIT_RAD_S2: f64 = 1e7;
+/// Largest |d gasForce/dt| accepted [N/s] (the gas force limit in 0.1 ms).
+pub const GAS_FORCE_RATE_LIMIT_N_S: f64 = 1e12;
+
+/// The allowed range of an input's first derivative: (name, unit, limit).
+fn input_rate_range(id: InputId) -> (&'static str, &'static str, f64) {
+    match id {
+        InputId::CrankSpeed => ("crankSpeed", "rad/s2", CRANK_ACCELERATION_LIMIT_RAD_S2),
+        InputId::GasForce => ("gasForce", "N/s", GAS_FORCE_RATE_LIMIT_N_S),
+    }
+}
 
 /// The allowed range of an input: (name, unit, limit) with value in [−limit, limit].
 fn input_range(id: InputId) -> (&'static str, &'static str, f64) {
@@ -93,6 +107,9 @@ pub struct PistonFmu {
     table_names: TableNames,
     /// The tables they name, loaded and checked when the model is built.
     tables: SkirtTables,
+    /// Input derivatives set for the next fmi2DoStep (zero: held); cleared by every
+    /// completed step and by fmi2SetFMUstate, not part of a state.
+    input_rates: InputRates,
 }
 
 /// The String parameters that name tables, in payload order.
@@ -246,6 +263,7 @@ impl PistonFmu {
                     .map_err(model_error)?;
             self.tables = tables;
             m.set_inputs(self.inputs).map_err(model_error)?;
+            m.set_input_rates(self.input_rates).map_err(model_error)?;
             self.model = Some(m);
         }
         self.model
@@ -319,6 +337,7 @@ impl FmuModel for PistonFmu {
             resource_dir,
             table_names: TableNames::default(),
             tables: SkirtTables::default(),
+            input_rates: InputRates::default(),
         }
     }
 
@@ -472,6 +491,37 @@ impl FmuModel for PistonFmu {
             .map_or(self.start_time_s, PistonModel::time)
     }
 
+    fn set_real_input_derivatives(&mut self, items: &[(u32, i32, f64)]) -> Result<(), String> {
+        let mut rates = self.input_rates;
+        for &(vr, order, value) in items {
+            let Some(Slot::Input(id)) = variable(vr).map(|v| v.slot) else {
+                return Err(format!("value reference {vr} is not an input"));
+            };
+            let (name, unit, limit) = input_rate_range(id);
+            if order != 1 {
+                return Err(format!(
+                    "derivative of order {order} of '{name}': only first derivatives (order 1) \
+                     are used; the input is linear in time over the step"
+                ));
+            }
+            if !(value.is_finite() && value.abs() <= limit) {
+                return Err(format!(
+                    "derivative of '{name}' = {value} {unit} is outside the allowed range [{}, {limit}] {unit}",
+                    -limit
+                ));
+            }
+            match id {
+                InputId::CrankSpeed => rates.crank_acceleration_rad_s2 = value,
+                InputId::GasForce => rates.gas_force_rate_n_s = value,
+            }
+        }
+        if let Some(m) = self.model.as_mut() {
+            m.set_input_rates(rates).map_err(model_error)?;
+        }
+        self.input_rates = rates;
+        Ok(())
+    }
+
     fn do_step(&mut self, t_end_s: f64) -> Result<(), StepError> {
         let model = self
             .model
@@ -479,7 +529,28 @@ impl FmuModel for PistonFmu {
             .ok_or_else(|| StepError::Unusable("the model was not initialized".into()))?;
         let t0_s = model.time();
         let h_s = t_end_s - t0_s;
-        let angle_rad = self.inputs.crank_speed_rad_s.abs() * h_s;
+        // the inputs at the step's end, extrapolated with the derivatives set for it
+        let r = self.input_rates;
+        let end = Inputs {
+            crank_speed_rad_s: self.inputs.crank_speed_rad_s + r.crank_acceleration_rad_s2 * h_s,
+            gas_force_n: self.inputs.gas_force_n + r.gas_force_rate_n_s * h_s,
+        };
+        for (id, v) in [
+            (InputId::CrankSpeed, end.crank_speed_rad_s),
+            (InputId::GasForce, end.gas_force_n),
+        ] {
+            if let Err(e) = check_input(id, v) {
+                return Err(StepError::Refused(format!(
+                    "with the input derivatives set, at the step's end: {e}"
+                )));
+            }
+        }
+        let angle_rad = self
+            .inputs
+            .crank_speed_rad_s
+            .abs()
+            .max(end.crank_speed_rad_s.abs())
+            * h_s;
         if h_s > MAX_STEP_SIZE_S || angle_rad > MAX_STEP_CRANK_ANGLE_RAD {
             return Err(StepError::Refused(format!(
                 "communicationStepSize = {h_s} s covers {angle_rad} rad of crank angle at crankSpeed = {} rad/s; \
@@ -490,6 +561,15 @@ impl FmuModel for PistonFmu {
         let solves_before = model.force_evaluations();
         match model.advance_to(t_end_s) {
             Ok(()) => {
+                // The derivatives served this step: the next one holds its inputs unless
+                // they are set again (the inputs are now their values at the step's end).
+                self.inputs = model.inputs();
+                if self.input_rates != InputRates::default() {
+                    self.input_rates = InputRates::default();
+                    model
+                        .set_input_rates(InputRates::default())
+                        .map_err(|e| StepError::Unusable(e.to_string()))?;
+                }
                 let solves = model.force_evaluations() - solves_before;
                 self.messages.push(ModelMessage::Solver(format!(
                     "doStep {t0_s:.9e} -> {t_end_s:.9e} s: {solves} film solves ({} in total)",
@@ -538,6 +618,8 @@ impl FmuModel for PistonFmu {
         self.tables = s.tables.clone();
         self.params = s.params.clone();
         self.inputs = s.inputs;
+        // input derivatives are not part of a state (the restored model has none)
+        self.input_rates = InputRates::default();
         self.start_time_s = s.start_time_s;
         self.tolerance_set_by_importer = s.tolerance_set_by_importer;
         self.initialized = s.initialized;
@@ -844,7 +926,7 @@ fn model_description_with_guid(guid: &str) -> String {
     canGetAndSetFMUstate="true"
     canSerializeFMUstate="true"
     canNotUseMemoryManagementFunctions="true"
-    canInterpolateInputs="false"
+    canInterpolateInputs="true"
     maxOutputDerivativeOrder="0"
     canRunAsynchronuously="false"
     canBeInstantiatedOnlyOncePerProcess="false"

@@ -177,8 +177,8 @@ fn null_pointers_and_bad_arguments_are_refused_with_a_message() {
         // unsupported features say why
         assert_eq!(i.call("fmi2GetDirectionalDerivative"), Fmi2Status::Error);
         assert!(i.last_message().contains("providesDirectionalDerivative"));
-        assert_eq!(i.call("fmi2SetRealInputDerivatives"), Fmi2Status::Error);
-        assert!(i.last_message().contains("canInterpolateInputs"));
+        // (input derivatives are taken: tests/fmu_input_derivatives.rs)
+        assert_eq!(i.call("fmi2SetRealInputDerivatives"), Fmi2Status::Ok);
         assert_eq!(i.call("fmi2GetRealOutputDerivatives"), Fmi2Status::Error);
         assert_eq!(i.call("fmi2CancelStep"), Fmi2Status::Error);
         // serialization: a too small buffer, then a wrong-size blob

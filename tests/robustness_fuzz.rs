@@ -985,11 +985,32 @@ impl<'a> Fuzz<'a> {
                 }
                 F::SetInputDerivatives | F::GetOutputDerivatives => {
                     let n = self.rng.below(2) as usize;
-                    let vr = [1u32];
-                    let order = [1 as c_int];
-                    let mut v = [0.0];
-                    self.trace.push(format!("{func:?}(n={n})"));
-                    let expect: &[Fmi2Status] = if n == 0 { &[OK] } else { &[Error] };
+                    // the derivative of crankSpeed (vr 1) or gasForce (vr 2), of a legal
+                    // order and size or not; legal ones are zero for crankSpeed (so the
+                    // speed this model of the FMU expects does not change) and small for
+                    // gasForce
+                    let vr = [self.rng.pick(&[1u32, 2, 1000])];
+                    let order = [self.rng.pick(&[1 as c_int, 1, 1, 0, 2, -1])];
+                    let legal_value = if vr[0] == 1 {
+                        0.0
+                    } else {
+                        1e3 * self.rng.unit()
+                    };
+                    let mut v = [if self.rng.chance(80) {
+                        legal_value
+                    } else {
+                        self.rng.pick(&[f64::NAN, f64::INFINITY, -1e300, 2e12])
+                    }];
+                    self.trace.push(format!(
+                        "{func:?}(n={n}, vr={}, order={}, value={})",
+                        vr[0], order[0], v[0]
+                    ));
+                    let takes = func == F::SetInputDerivatives
+                        && vr[0] != 1000
+                        && order[0] == 1
+                        && v[0].is_finite()
+                        && v[0].abs() <= 1e12;
+                    let expect: &[Fmi2Status] = if n == 0 || takes { &[OK] } else { &[Error] };
                     if func == F::SetInputDerivatives {
                         done!(
                             (a.fmi2SetRealInputDerivatives)(

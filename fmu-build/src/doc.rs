@@ -127,8 +127,10 @@ inside the FMU are SI.</li>
 {table}
 <p>Outputs are computed from the state at the end of each communication step: they have
 no direct feedthrough from the inputs (<code>dependencies=""</code>). Inputs are held
-constant over a step (<code>canInterpolateInputs="false"</code>). Any step size &gt; 0 is
-accepted; the FMU sub-steps internally.</p>
+constant over a step, or linear in time when the importer sends their first derivatives
+with <code>fmi2SetRealInputDerivatives</code> (<code>canInterpolateInputs="true"</code>;
+they serve the next step only). Any step size &gt; 0 is accepted; the FMU sub-steps
+internally.</p>
 
 <h2>Reference engine (start values)</h2>
 <p>Lu et al., Shock and Vibration 2018, article 3240469, Table 2: piston radius 55 mm, skirt

@@ -1016,18 +1016,57 @@ pub unsafe fn get_directional_derivative<M: FmuModel>(c: Fmi2Component) -> Fmi2S
     }
 }
 
-/// fmi2SetRealInputDerivatives: refused for nvr > 0 (canInterpolateInputs="false").
+/// fmi2SetRealInputDerivatives: first derivatives of Real inputs for the next
+/// fmi2DoStep (the model decides which orders it takes; all or nothing).
 ///
 /// # Safety
-/// As for every function taking a component.
-pub unsafe fn set_real_input_derivatives<M: FmuModel>(c: Fmi2Component, nvr: usize) -> Fmi2Status {
+/// As for [`get_real`].
+pub unsafe fn set_real_input_derivatives<M: FmuModel>(
+    c: Fmi2Component,
+    vr: *const Fmi2ValueReference,
+    nvr: usize,
+    order: *const Fmi2Integer,
+    value: *const Fmi2Real,
+) -> Fmi2Status {
     const F: &str = "fmi2SetRealInputDerivatives";
     unsafe {
         with_instance::<M>(c, F, |inst| {
             if nvr == 0 {
                 return Fmi2Status::Ok;
             }
-            inst.fail(F, "inputs are held constant over a step; input derivatives are not supported (canInterpolateInputs=\"false\")")
+            let (Some(vrs), Some(orders), Some(vals)) =
+                (slice(vr, nvr), slice(order, nvr), slice(value, nvr))
+            else {
+                return inst.fail(F, "vr, order or value is NULL but nvr > 0");
+            };
+            // every reference first: a refused one changes nothing
+            for r in vrs {
+                let info = match lookup(inst, F, *r, BaseType::Real) {
+                    Ok(i) => i,
+                    Err(s) => return s,
+                };
+                if info.access != Access::Input {
+                    return inst.fail(
+                        F,
+                        &format!(
+                            "'{}' (value reference {r}) is not an input: only inputs have derivatives",
+                            info.name
+                        ),
+                    );
+                }
+            }
+            let items: Vec<(u32, i32, f64)> = vrs
+                .iter()
+                .zip(orders)
+                .zip(vals)
+                .map(|((&r, &o), &v)| (r, o, v))
+                .collect();
+            let res = inst.model.set_real_input_derivatives(&items);
+            inst.flush_messages();
+            match res {
+                Ok(()) => Fmi2Status::Ok,
+                Err(e) => inst.fail(F, &e),
+            }
         })
     }
 }

@@ -242,12 +242,12 @@ macro_rules! export_fmi2 {
             #[no_mangle]
             pub unsafe extern "C" fn fmi2SetRealInputDerivatives(
                 c: Fmi2Component,
-                _vr: *const Fmi2ValueReference,
+                vr: *const Fmi2ValueReference,
                 nvr: usize,
-                _order: *const Fmi2Integer,
-                _value: *const Fmi2Real,
+                order: *const Fmi2Integer,
+                value: *const Fmi2Real,
             ) -> Fmi2Status {
-                unsafe { api::set_real_input_derivatives::<M>(c, nvr) }
+                unsafe { api::set_real_input_derivatives::<M>(c, vr, nvr, order, value) }
             }
             #[no_mangle]
             pub unsafe extern "C" fn fmi2GetRealOutputDerivatives(

@@ -136,8 +136,17 @@ pub trait FmuModel: Sized + Send + 'static {
 
     /// Model time [s] (the start time before initialization).
     fn time(&self) -> f64;
-    /// Integrates exactly to `t_end_s` > [`FmuModel::time`] with the inputs held.
+    /// Integrates exactly to `t_end_s` > [`FmuModel::time`], the inputs held or
+    /// extrapolated with the derivatives of [`FmuModel::set_real_input_derivatives`].
     fn do_step(&mut self, t_end_s: f64) -> Result<(), StepError>;
+
+    /// fmi2SetRealInputDerivatives: (value reference, order, value) of Real inputs (the
+    /// glue has checked pointers, references and that each is a Real input); all or
+    /// nothing. Refused by default (`canInterpolateInputs="false"`).
+    fn set_real_input_derivatives(&mut self, items: &[(u32, i32, f64)]) -> Result<(), String> {
+        let _ = items;
+        Err("input derivatives are not supported (canInterpolateInputs=\"false\")".into())
+    }
 
     /// A complete copy of the state.
     fn get_state(&self) -> Self::State;

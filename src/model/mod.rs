@@ -73,6 +73,16 @@ impl Default for Inputs {
     }
 }
 
+/// Time derivatives of the two inputs over the next advance (first order: each input
+/// is then linear in time over the call, instead of held). Zero = held.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct InputRates {
+    /// d(crank speed)/dt [rad/s²].
+    pub crank_acceleration_rad_s2: f64,
+    /// d(gas force)/dt [N/s].
+    pub gas_force_rate_n_s: f64,
+}
+
 /// Every output of DESIGN.md §5 (and a few more), SI units.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct Outputs {
@@ -156,6 +166,8 @@ pub struct PistonModel {
     multibody: Multibody,
     film: FilmSolver,
     inputs: Inputs,
+    /// Input derivatives for the advances (zero: inputs held); not part of a snapshot.
+    input_rates: InputRates,
     outputs: Outputs,
     /// The film's warm start at the start of the current call, restored if the call
     /// fails (buffers reused from step to step).
@@ -257,6 +269,7 @@ impl PistonModel {
             film,
             inputs,
             outputs: Outputs::default(),
+            input_rates: InputRates::default(),
             film_backup: FilmWarmStart::default(),
         };
         model
@@ -316,8 +329,35 @@ impl PistonModel {
         Ok(())
     }
 
-    /// Integrates exactly to `t_end_s` with the current inputs held. On failure the model
-    /// stays at its time before the call ([`ModelError::StepFailed`] says why).
+    /// Sets the inputs' time derivatives for the following advances (zero: held, the
+    /// default). Refuses non-finite values, changing nothing.
+    pub fn set_input_rates(&mut self, rates: InputRates) -> Result<(), ModelError> {
+        for (name, value) in [
+            ("crankSpeed derivative", rates.crank_acceleration_rad_s2),
+            ("gasForce derivative", rates.gas_force_rate_n_s),
+        ] {
+            if !value.is_finite() {
+                return Err(ModelError::Input {
+                    name,
+                    value,
+                    reason: "must be finite",
+                });
+            }
+        }
+        self.input_rates = rates;
+        Ok(())
+    }
+
+    /// The inputs' time derivatives in force.
+    pub fn input_rates(&self) -> InputRates {
+        self.input_rates
+    }
+
+    /// Integrates exactly to `t_end_s`, the inputs held, or linear in time with the
+    /// rates of [`Self::set_input_rates`]; after an interpolated advance the inputs are
+    /// their values at `t_end_s` (checked like set inputs before the call starts). On
+    /// failure the model stays at its time before the call ([`ModelError::StepFailed`]
+    /// says why).
     pub fn advance_to(&mut self, t_end_s: f64) -> Result<(), ModelError> {
         let t0 = self.time();
         if !(t_end_s.is_finite() && t_end_s >= t0) {
@@ -326,10 +366,25 @@ impl PistonModel {
                 to: t_end_s,
             });
         }
-        let inputs = StepInputs::held(self.inputs.crank_speed_rad_s, self.inputs.gas_force_n);
+        let (w0, g0) = (self.inputs.crank_speed_rad_s, self.inputs.gas_force_n);
+        let r = self.input_rates;
+        let (inputs, end) = if r == InputRates::default() {
+            (StepInputs::held(w0, g0), self.inputs)
+        } else {
+            let h = t_end_s - t0;
+            let end = Inputs {
+                crank_speed_rad_s: w0 + r.crank_acceleration_rad_s2 * h,
+                gas_force_n: g0 + r.gas_force_rate_n_s * h,
+            };
+            check_input(InputId::CrankSpeed, end.crank_speed_rad_s)?;
+            check_input(InputId::GasForce, end.gas_force_n)?;
+            let linear = StepInputs::linear(w0, end.crank_speed_rad_s, g0, end.gas_force_n);
+            (linear, end)
+        };
         self.film.save_warm_start(&mut self.film_backup);
         match self.multibody.advance_to(t_end_s, inputs, &mut self.film) {
             Ok(_) => {
+                self.inputs = end;
                 self.update_outputs();
                 Ok(())
             }
@@ -402,6 +457,7 @@ impl PistonModel {
         // `deserialize` before it gets here.
         let _ = self.film.set_warm_start(&snapshot.film);
         self.inputs = snapshot.inputs;
+        self.input_rates = InputRates::default();
         if self.film.set_viscosity(snapshot.oil_viscosity_pa_s).is_ok() {
             self.params.oil_viscosity = snapshot.oil_viscosity_pa_s;
         }
