@@ -491,18 +491,24 @@ impl FmuModel for PistonFmu {
             .map_or(self.start_time_s, PistonModel::time)
     }
 
-    fn set_real_input_derivatives(&mut self, items: &[(u32, i32, f64)]) -> Result<(), String> {
+    fn set_real_input_derivatives(&mut self, items: &[(u32, i32, f64)]) -> Result<bool, String> {
         let mut rates = self.input_rates;
+        let mut ignored = Vec::new();
         for &(vr, order, value) in items {
             let Some(Slot::Input(id)) = variable(vr).map(|v| v.slot) else {
                 return Err(format!("value reference {vr} is not an input"));
             };
             let (name, unit, limit) = input_rate_range(id);
-            if order != 1 {
+            if order < 1 {
                 return Err(format!(
-                    "derivative of order {order} of '{name}': only first derivatives (order 1) \
-                     are used; the input is linear in time over the step"
+                    "derivative of order {order} of '{name}': orders start at 1 (FMI 2.0 §4.2.1)"
                 ));
+            }
+            if order > 1 {
+                // FMI 2.0 sets no upper order; the input is linear over the step, so the
+                // higher derivatives are left out, with a warning
+                ignored.push(format!("order {order} of '{name}'"));
+                continue;
             }
             if !(value.is_finite() && value.abs() <= limit) {
                 return Err(format!(
@@ -519,7 +525,14 @@ impl FmuModel for PistonFmu {
             m.set_input_rates(rates).map_err(model_error)?;
         }
         self.input_rates = rates;
-        Ok(())
+        if !ignored.is_empty() {
+            self.messages.push(ModelMessage::Warning(format!(
+                "fmi2SetRealInputDerivatives: derivatives of {} ignored: the inputs are linear in \
+                 time over a step (first derivatives only)",
+                ignored.join(", ")
+            )));
+        }
+        Ok(!ignored.is_empty())
     }
 
     fn do_step(&mut self, t_end_s: f64) -> Result<(), StepError> {

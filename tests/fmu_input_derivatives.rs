@@ -155,7 +155,8 @@ fn gas_force_derivatives_make_the_step_the_library_s_interpolated_advance() {
 #[test]
 fn bad_input_derivatives_are_refused_whole_and_change_nothing() {
     let api = load("input_derivatives_bad");
-    let inst = Inst::new(&api, false);
+    // logging on: the warning below is logged only then
+    let inst = Inst::new(&api, true);
     let reference = Inst::new(&api, false);
     for i in [&inst, &reference] {
         i.initialize();
@@ -163,7 +164,7 @@ fn bad_input_derivatives_are_refused_whole_and_change_nothing() {
     }
     let cases: [Case; 9] = [
         (vec![GAS_FORCE], &[0], &[1.0], "order 0"),
-        (vec![GAS_FORCE], &[2], &[1.0], "order 2"),
+        (vec![GAS_FORCE], &[-1], &[1.0], "order -1"),
         (vec![SIDE_FORCE], &[1], &[1.0], "not an input"),
         (vec![param_vr("pistonRadius")], &[1], &[1.0], "not an input"),
         (vec![9999], &[1], &[1.0], "unknown value reference"),
@@ -180,11 +181,12 @@ fn bad_input_derivatives_are_refused_whole_and_change_nothing() {
             "outside the allowed range",
         ),
         (vec![GAS_FORCE], &[1], &[2e12], "outside the allowed range"),
-        // a valid entry first, then a bad one: nothing of it is applied
+        // a valid entry first, then a bad one: nothing of it is applied (a crankSpeed
+        // derivative that stuck would show in the comparison with `reference` below)
         (
-            vec![GAS_FORCE, CRANK_SPEED],
+            vec![CRANK_SPEED, GAS_FORCE],
             &[1, 1],
-            &[1e9, 1e8],
+            &[10.0, f64::NAN],
             "outside the allowed range",
         ),
     ];
@@ -238,6 +240,18 @@ fn bad_input_derivatives_are_refused_whole_and_change_nothing() {
             Fmi2Status::Ok
         );
     }
+    // orders above 1 are left out with a warning (FMI 2.0 sets no upper order); the
+    // first derivative of the same call is taken
+    assert_eq!(
+        set_derivatives(&inst, &[GAS_FORCE, GAS_FORCE], &[2, 1], &[5.0, 0.0]),
+        Fmi2Status::Warning
+    );
+    assert!(
+        inst.last_message()
+            .contains("order 2 of 'gasForce' ignored"),
+        "{}",
+        inst.last_message()
+    );
     // an extrapolated input leaving its range refuses the step, instance unchanged
     assert_eq!(
         set_derivatives(&inst, &[GAS_FORCE], &[1], &[1e12]),
@@ -286,8 +300,9 @@ fn a_restored_state_holds_its_inputs_until_derivatives_are_set_again() {
     unsafe {
         assert_eq!((api.fmi2GetFMUstate)(a.c, &mut st), Fmi2Status::Ok);
     }
+    // kept, this derivative would refuse the step below (3e4 + 1e12 · 2e-4 N > 1e8 N)
     assert_eq!(
-        set_derivatives(&a, &[GAS_FORCE], &[1], &[1e7]),
+        set_derivatives(&a, &[GAS_FORCE], &[1], &[1e12]),
         Fmi2Status::Ok
     );
     unsafe {
@@ -360,4 +375,33 @@ fn input_derivatives_make_coarse_steps_follow_the_fine_step_run() {
     );
     assert!(e_linear < 0.2 * e_held, "{e_linear} vs {e_held}");
     assert!(e_linear < 0.01 * peak, "{e_linear} vs peak {peak}");
+}
+
+/// A crankSpeed derivative: the crank angle integrates the linear speed, θ0 + ω0 h + a h²/2,
+/// and crankSpeed reads back ω0 + a h after the step.
+#[test]
+fn a_crank_speed_derivative_makes_the_speed_linear_over_the_step() {
+    const CRANK_ANGLE: u32 = 15;
+    let api = load("input_derivatives_crank");
+    let i = Inst::new(&api, false);
+    i.initialize();
+    let (w0, a, h) = (150.0, 2.0e4, 1e-3);
+    assert_eq!(i.set(CRANK_SPEED, w0), Fmi2Status::Ok);
+    let theta0 = i.get(CRANK_ANGLE);
+    assert_eq!(
+        set_derivatives(&i, &[CRANK_SPEED], &[1], &[a]),
+        Fmi2Status::Ok
+    );
+    assert_eq!(do_step(&i, 0.0, h), Fmi2Status::Ok, "{}", i.last_message());
+    let expected = theta0 + w0 * h + 0.5 * a * h * h;
+    assert!(
+        (i.get(CRANK_ANGLE) - expected).abs() < 1e-12,
+        "{} vs {expected}",
+        i.get(CRANK_ANGLE)
+    );
+    assert!((i.get(CRANK_SPEED) - (w0 + a * h)).abs() < 1e-9);
+    // the next step holds the speed it ended at
+    let theta1 = i.get(CRANK_ANGLE);
+    assert_eq!(do_step(&i, h, h), Fmi2Status::Ok);
+    assert!((i.get(CRANK_ANGLE) - (theta1 + (w0 + a * h) * h)).abs() < 1e-12);
 }

@@ -1005,12 +1005,17 @@ impl<'a> Fuzz<'a> {
                         "{func:?}(n={n}, vr={}, order={}, value={})",
                         vr[0], order[0], v[0]
                     ));
-                    let takes = func == F::SetInputDerivatives
-                        && vr[0] != 1000
-                        && order[0] == 1
-                        && v[0].is_finite()
-                        && v[0].abs() <= 1e12;
-                    let expect: &[Fmi2Status] = if n == 0 || takes { &[OK] } else { &[Error] };
+                    let set = func == F::SetInputDerivatives && vr[0] != 1000;
+                    let takes = set && order[0] == 1 && v[0].is_finite() && v[0].abs() <= 1e12;
+                    // orders above 1 are left out with a warning, whatever their value
+                    let ignores = set && order[0] > 1;
+                    let expect: &[Fmi2Status] = if n == 0 || takes {
+                        &[OK]
+                    } else if ignores {
+                        &[Warning]
+                    } else {
+                        &[Error]
+                    };
                     if func == F::SetInputDerivatives {
                         done!(
                             (a.fmi2SetRealInputDerivatives)(

@@ -125,8 +125,10 @@ inside the FMU are SI.</li>
 
 <h2>Interface</h2>
 {table}
-<p>Outputs are computed from the state at the end of each communication step: they have
-no direct feedthrough from the inputs (<code>dependencies=""</code>). Inputs are held
+<p>Outputs are computed from the state at the end of each communication step; the
+mechanism's algebraic outputs (crank torque, rod force and the like) also follow
+<code>gasForce</code> at once (direct feedthrough, declared in
+<code>ModelStructure</code>), the film outputs do not. Inputs are held
 constant over a step, or linear in time when the importer sends their first derivatives
 with <code>fmi2SetRealInputDerivatives</code> (<code>canInterpolateInputs="true"</code>;
 they serve the next step only). Any step size &gt; 0 is accepted; the FMU sub-steps

@@ -1064,7 +1064,8 @@ pub unsafe fn set_real_input_derivatives<M: FmuModel>(
             let res = inst.model.set_real_input_derivatives(&items);
             inst.flush_messages();
             match res {
-                Ok(()) => Fmi2Status::Ok,
+                Ok(false) => Fmi2Status::Ok,
+                Ok(true) => Fmi2Status::Warning,
                 Err(e) => inst.fail(F, &e),
             }
         })

@@ -142,8 +142,10 @@ pub trait FmuModel: Sized + Send + 'static {
 
     /// fmi2SetRealInputDerivatives: (value reference, order, value) of Real inputs (the
     /// glue has checked pointers, references and that each is a Real input); all or
-    /// nothing. Refused by default (`canInterpolateInputs="false"`).
-    fn set_real_input_derivatives(&mut self, items: &[(u32, i32, f64)]) -> Result<(), String> {
+    /// nothing. `Ok(true)`: taken with a warning (logged through
+    /// [`FmuModel::take_messages`]; the call returns fmi2Warning). Refused by default
+    /// (`canInterpolateInputs="false"`).
+    fn set_real_input_derivatives(&mut self, items: &[(u32, i32, f64)]) -> Result<bool, String> {
         let _ = items;
         Err("input derivatives are not supported (canInterpolateInputs=\"false\")".into())
     }

@@ -292,9 +292,16 @@ impl Multibody {
         let end = call.driver(t_end_s);
         st.time_s = t_end_s;
         st.theta_rad = end.theta_rad;
-        st.crank_speed_rad_s = end.omega_rad_s;
+        // The end values exactly as given (w0 + ((w1 − w0)/h)·h may differ from w1 in
+        // the last bit, which the next held call would take for a jump of its input).
+        let (w1, g1) = if inputs.interpolate {
+            (inputs.crank_speed_end_rad_s, inputs.gas_force_end_n)
+        } else {
+            (end.omega_rad_s, call.gas(t_end_s))
+        };
+        st.crank_speed_rad_s = w1;
         st.crank_accel_rad_s2 = end.omega_dot_rad_s2;
-        st.gas_force_n = call.gas(t_end_s);
+        st.gas_force_n = g1;
         let report = StepReport {
             steps_accepted: st.steps_accepted - before.0,
             steps_rejected: st.steps_rejected - before.1,
