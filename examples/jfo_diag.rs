@@ -2,10 +2,13 @@
 //! accepted and rejected steps and film calls (diagnostic for issue 13's cost).
 //!
 //! ```text
-//! cargo run --release --example jfo_diag -- [CYCLES [SUPPLY_M [CAVITATION_MODEL]]]
+//! cargo run --release --example jfo_diag -- [CYCLES [SUPPLY_M [CAVITATION_MODEL [LINEAR_GAS]]]]
 //! ```
+//!
+//! LINEAR_GAS = 1 takes the gas force linear over each 0.5° step (the FMU with input
+//! derivatives) instead of held.
 use piston_lubrication::gas::GasForce;
-use piston_lubrication::model::{Inputs, PistonModel};
+use piston_lubrication::model::{InputRates, Inputs, PistonModel};
 use piston_lubrication::params::Parameters;
 use piston_lubrication::simulation::thread_cpu_seconds;
 use std::f64::consts::PI;
@@ -24,6 +27,7 @@ fn main() -> Result<(), String> {
         oil_supply_thickness: arg(2, 10e-3),
         ..Parameters::default()
     };
+    let linear = arg(4, 0.0) != 0.0;
     let gas = GasForce::reference(&p);
     let mut m = PistonModel::new(p.clone(), 0.0).map_err(|e| e.to_string())?;
     let omega = 1680.0 / 60.0 * 2.0 * PI;
@@ -36,9 +40,21 @@ fn main() -> Result<(), String> {
         let cpu0 = thread_cpu_seconds();
         let before_c = m.step_totals();
         for k in 0..n {
+            let theta = m.outputs().crank_angle_rad;
+            let g0 = gas.force_n(theta);
             m.set_inputs(Inputs {
                 crank_speed_rad_s: omega,
-                gas_force_n: gas.force_n(m.outputs().crank_angle_rad),
+                gas_force_n: g0,
+            })
+            .map_err(|e| e.to_string())?;
+            let rate = if linear {
+                (gas.force_n(theta + omega * dt) - g0) / dt
+            } else {
+                0.0
+            };
+            m.set_input_rates(InputRates {
+                gas_force_rate_n_s: rate,
+                ..InputRates::default()
             })
             .map_err(|e| e.to_string())?;
             let b = m.step_totals();
