@@ -723,6 +723,19 @@ impl FmuModel for PistonFmu {
                     .map_err(model_error)?;
                 let snap = m.deserialize(blob).map_err(model_error)?;
                 check_snapshot(&mut m, &snap)?;
+                // the FMU's copy of the inputs (range and step checks) and the model's
+                // (what it integrates) are one value in every state this FMU writes
+                let mi = snap.inputs();
+                if mi != inputs {
+                    return Err(format!(
+                        "state holds inputs crankSpeed = {} rad/s, gasForce = {} N, but its model \
+                         holds {} rad/s, {} N",
+                        inputs.crank_speed_rad_s,
+                        inputs.gas_force_n,
+                        mi.crank_speed_rad_s,
+                        mi.gas_force_n
+                    ));
+                }
                 Some(snap)
             }
             flag => return Err(format!("state holds model flag {flag}, expected 0 or 1")),

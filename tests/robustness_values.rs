@@ -648,7 +648,8 @@ fn blob_suite(name: &str, film: Film) {
         }
     }
     for (field, off) in [("crankSpeed", o_inputs), ("gasForce", o_inputs + 8)] {
-        for v in [f64::NAN, f64::INFINITY, 1e300] {
+        // the last value is in range but disagrees with the model's copy of the input
+        for v in [f64::NAN, f64::INFINITY, 1e300, 123.25] {
             let mut b = blob.clone();
             b[off..off + 8].copy_from_slice(&v.to_le_bytes());
             forged.push((format!("{field} = {v}"), reseal(b)));

@@ -159,6 +159,13 @@ pub struct Snapshot {
     oil_viscosity_pa_s: f64,
 }
 
+impl Snapshot {
+    /// The inputs the snapshot was taken with.
+    pub fn inputs(&self) -> Inputs {
+        self.inputs
+    }
+}
+
 /// The coupled piston model.
 #[derive(Debug, Clone)]
 pub struct PistonModel {
