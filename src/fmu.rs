@@ -543,11 +543,7 @@ impl FmuModel for PistonFmu {
         let t0_s = model.time();
         let h_s = t_end_s - t0_s;
         // the inputs at the step's end, extrapolated with the derivatives set for it
-        let r = self.input_rates;
-        let end = Inputs {
-            crank_speed_rad_s: self.inputs.crank_speed_rad_s + r.crank_acceleration_rad_s2 * h_s,
-            gas_force_n: self.inputs.gas_force_n + r.gas_force_rate_n_s * h_s,
-        };
+        let end = model.inputs_at(t_end_s);
         for (id, v) in [
             (InputId::CrankSpeed, end.crank_speed_rad_s),
             (InputId::GasForce, end.gas_force_n),

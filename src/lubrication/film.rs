@@ -174,6 +174,12 @@ impl SkirtGeometry {
         e_top_m + (e_bottom_m - e_top_m) * y_m / self.length_m
     }
 
+    /// [`Self::eccentricity_m`] at a precomputed axial fraction y'/L [1] (no division;
+    /// equal to it within rounding).
+    pub fn eccentricity_at_fraction_m(axial_fraction: f64, e_top_m: f64, e_bottom_m: f64) -> f64 {
+        e_top_m + (e_bottom_m - e_top_m) * axial_fraction
+    }
+
     /// Film thickness h(α, y') [m] (may be negative: interference), with the skirt top
     /// `skirt_top_depth_m` below the deck (it matters only in a distorted bore).
     pub fn thickness_m(

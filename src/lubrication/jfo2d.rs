@@ -145,7 +145,7 @@ pub struct Jfo2d {
     /// 1 / U_rr of the factors in `band`.
     inv_pivot: Vec<f64>,
     /// Old content of each interior node for the current solve [m]
-    /// ([`Jfo2d::old_content`]; the edge entries are not used).
+    /// ([`Jfo2d::fill_old_content`]; the edge entries are not used).
     old: Vec<f64>,
     rhs: Vec<f64>,
     /// Interior unknown index of each node (usize::MAX on the edges).
@@ -552,27 +552,19 @@ impl Jfo2d {
         Ok(())
     }
 
-    /// Old content of node n for the step [m]: see [`Jfo2d::set_gap_rate`]; `inv_dt` = 0
-    /// (steady) gives 0.
-    fn old_content(&self, n: usize, inv_dt: f64) -> f64 {
-        if inv_dt == 0.0 {
-            return 0.0;
-        }
-        if self.use_rate {
-            self.theta_old[n] * (self.gap[n] - self.gap_rate[n] / inv_dt)
-        } else {
-            self.content_old[n]
-        }
-    }
-
-    /// Fills `old` with [`Self::old_content`] of the interior nodes (once per solve: it
-    /// does not change between active-set passes).
+    /// Fills `old` with each interior node's old content for the step [m] (once per
+    /// solve: it does not change between active-set passes): see [`Jfo2d::set_gap_rate`];
+    /// `inv_dt` = 0 (steady) gives 0.
     fn fill_old_content(&mut self, inv_dt: f64) {
-        let mut old = std::mem::take(&mut self.old);
         for &n in &self.node_of {
-            old[n] = self.old_content(n, inv_dt);
+            self.old[n] = if inv_dt == 0.0 {
+                0.0
+            } else if self.use_rate {
+                self.theta_old[n] * (self.gap[n] - self.gap_rate[n] / inv_dt)
+            } else {
+                self.content_old[n]
+            };
         }
-        self.old = old;
     }
 
     /// Pressure at the nodes [Pa].

@@ -339,7 +339,8 @@ impl GapPoint {
     /// The gap h [m] at this point: [`SkirtGeometry::thickness_m`] with y'/L taken from
     /// the set-up (no division per point; equal to it within rounding).
     fn gap_m(&self, geometry: &SkirtGeometry, k: &SkirtKinematics) -> f64 {
-        let e = k.e_top_m + (k.e_bottom_m - k.e_top_m) * self.axial_fraction;
+        let e =
+            SkirtGeometry::eccentricity_at_fraction_m(self.axial_fraction, k.e_top_m, k.e_bottom_m);
         let h = self.base_m - e * self.cos_alpha;
         match geometry.bore() {
             Some(b) => h + b.deviation_m(self.alpha, k.skirt_top_depth_m + self.y).0,
@@ -633,7 +634,8 @@ impl JfoFilm {
                 // the samples of the last set-up, which was at these kinematics
                 let rate = |n: usize| {
                     let at = smp.node_at[n] as usize;
-                    let (p, frac) = (&smp.gap_points[at], smp.gap_points[at].axial_fraction);
+                    let p = &smp.gap_points[at];
+                    let frac = p.axial_fraction;
                     -smp.rate_factor[at] * p.cos_alpha * if bottom { frac } else { 1.0 - frac }
                 };
                 s.pressure_rate_response(rate, step, &mut self.work, &mut self.node_dp)

@@ -355,6 +355,16 @@ impl PistonModel {
         Ok(())
     }
 
+    /// The inputs at `t_s`, extrapolated from the model's time with the rates in force
+    /// (the held inputs without rates).
+    pub fn inputs_at(&self, t_s: f64) -> Inputs {
+        let (i, r, h) = (self.inputs, self.input_rates, t_s - self.time());
+        Inputs {
+            crank_speed_rad_s: i.crank_speed_rad_s + r.crank_acceleration_rad_s2 * h,
+            gas_force_n: i.gas_force_n + r.gas_force_rate_n_s * h,
+        }
+    }
+
     /// The inputs' time derivatives in force.
     pub fn input_rates(&self) -> InputRates {
         self.input_rates
@@ -374,15 +384,10 @@ impl PistonModel {
             });
         }
         let (w0, g0) = (self.inputs.crank_speed_rad_s, self.inputs.gas_force_n);
-        let r = self.input_rates;
-        let (inputs, end) = if r == InputRates::default() {
+        let (inputs, end) = if self.input_rates == InputRates::default() {
             (StepInputs::held(w0, g0), self.inputs)
         } else {
-            let h = t_end_s - t0;
-            let end = Inputs {
-                crank_speed_rad_s: w0 + r.crank_acceleration_rad_s2 * h,
-                gas_force_n: g0 + r.gas_force_rate_n_s * h,
-            };
+            let end = self.inputs_at(t_end_s);
             check_input(InputId::CrankSpeed, end.crank_speed_rad_s)?;
             check_input(InputId::GasForce, end.gas_force_n)?;
             let linear = StepInputs::linear(w0, end.crank_speed_rad_s, g0, end.gas_force_n);
