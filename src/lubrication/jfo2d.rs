@@ -22,8 +22,8 @@
 //! nonsymmetric and column diagonally dominant, factorised by a banded LU without
 //! pivoting (`docs/cavitation.md`).
 
+use super::band::dot;
 use super::jfo::{call_inputs, positive, JfoError, TimeStep, MAX_PASSES};
-use super::reynolds::dot;
 
 /// Slots per stored band row of half-bandwidth w: the 2w + 1 entries and a zero pad.
 fn band_stride(w: usize) -> usize {

@@ -11,6 +11,8 @@
 //! - `contact`: Greenwood–Tripp with a tabulated, smoothly interpolated F_{5/2}.
 //! - `reynolds`: FEM assembly and the p ≥ 0 complementarity solve (primal–dual active
 //!   set, fixed pattern, one symbolic Cholesky per mesh, warm-started cavitation set).
+//! - `band`: the banded Cholesky kernels of `reynolds` (factor, solves, residual),
+//!   with instances for the common half-bandwidths.
 //! - `forces`: force balance on the skirt (signs derived in its module docs).
 //! - `solver`: `FilmSolver`, its rate Jacobian, pressure-map access and state bytes.
 //! - `jfo`: mass-conserving (Elrod–Adams p–θ) cavitation, 1-D finite-volume solver
@@ -26,6 +28,7 @@
 // like the equations they implement.
 #![allow(clippy::needless_range_loop)]
 
+mod band;
 pub mod contact;
 pub mod ehd;
 pub mod film;

@@ -33,6 +33,7 @@
 
 use std::sync::Arc;
 
+use super::band::{band_cholesky, band_residual, band_solve};
 use super::mesh::{gauss_points, shape, shape_derivatives, Mesh, NO_DOF};
 use super::reynolds_sparse::SparseSystem;
 use crate::skirt::SkirtError;
@@ -155,149 +156,6 @@ impl Block {
     /// Storage index of lower entry (r, c), c ≤ r ≤ c + w, local row and column.
     fn pos(&self, r: usize, c: usize) -> usize {
         self.base + r * self.stride() + self.width - (r - c)
-    }
-}
-
-/// Σ a_k b_k over `a` (and the same length of `b`), in four interleaved partial sums (a
-/// fixed order, so results are reproducible; the lanes break the add latency chain).
-#[inline(always)]
-pub(super) fn dot(a: &[f64], b: &[f64]) -> f64 {
-    let n = a.len();
-    let b = &b[..n];
-    let mut acc = [0.0f64; 4];
-    let mut k = 0;
-    while k + 4 <= n {
-        acc[0] += a[k] * b[k];
-        acc[1] += a[k + 1] * b[k + 1];
-        acc[2] += a[k + 2] * b[k + 2];
-        acc[3] += a[k + 3] * b[k + 3];
-        k += 4;
-    }
-    // The remainder k = 4q + j goes to lane j, spelt out: an array indexed by k & 3
-    // kept the lanes in memory (the same sums in the same order).
-    let rest = n - k;
-    if rest > 0 {
-        acc[0] += a[k] * b[k];
-    }
-    if rest > 1 {
-        acc[1] += a[k + 1] * b[k + 1];
-    }
-    if rest > 2 {
-        acc[2] += a[k + 2] * b[k + 2];
-    }
-    (acc[0] + acc[1]) + (acc[2] + acc[3])
-}
-
-/// Banded Cholesky LLᵀ of one block in place, right-looking (column by column: scale
-/// the column, then a symmetric rank-1 update of the w × w trailing triangle, done as
-/// contiguous row axpys, so there are no short dot-product chains). `l` holds the
-/// block's rows (stride w + 1, diagonal last; slot s of row r is column r − w + s,
-/// slots of columns before the block are zero). Rows `..from` must already hold the
-/// factor (they do not depend on the later rows); rows `from..` hold the matrix and
-/// are overwritten by the factor, bit for bit as in a full factorisation (the updates
-/// from columns `from − w..from` are replayed on them first, in the same order).
-/// `inv_diag` gets 1/L_rr; `col` is scratch of length ≥ w + 1. Rows flagged in
-/// `identity` have zero off-diagonals in the matrix, so their column of L is exactly
-/// zero and is skipped. `false` if a pivot is not positive.
-fn band_cholesky(
-    l: &mut [f64],
-    inv_diag: &mut [f64],
-    width: usize,
-    from: usize,
-    col: &mut [f64],
-    identity: &[bool],
-) -> bool {
-    let w = width;
-    let stride = w + 1;
-    let len = inv_diag.len();
-    let col = &mut col[..stride];
-    for c in from.saturating_sub(w)..len {
-        let m = w.min(len - 1 - c);
-        // First row below c that is (re)computed here.
-        let first = if c < from { from - c } else { 1 };
-        if c >= from {
-            let d = l[c * stride + w];
-            if !(d.is_finite() && d > 0.0) {
-                return false;
-            }
-            let d = d.sqrt();
-            l[c * stride + w] = d;
-            inv_diag[c] = 1.0 / d;
-        }
-        if identity[c] {
-            // Identity-coupled (cavitated) row: its column of L is zero.
-            continue;
-        }
-        let inv = inv_diag[c];
-        // Column c below the diagonal: L(c + j, c) at row c + j, slot w − j.
-        for j in 1..first.min(m + 1) {
-            col[j] = l[(c + j) * stride + w - j];
-        }
-        for j in first..=m {
-            let k = (c + j) * stride + w - j;
-            let v = l[k] * inv;
-            l[k] = v;
-            col[j] = v;
-        }
-        // Row c + i, columns c + 1..=c + i (slots w − i + 1..=w) −= L(c+i, c) L(c+j, c).
-        for i in first..=m {
-            let f = col[i];
-            if f == 0.0 {
-                continue;
-            }
-            let r0 = (c + i) * stride + w + 1 - i;
-            for (x, &y) in l[r0..r0 + i].iter_mut().zip(&col[1..=i]) {
-                *x -= f * y;
-            }
-        }
-    }
-    true
-}
-
-/// Solves L Lᵀ x = b in place for one block factor from [`band_cholesky`].
-fn band_solve(l: &[f64], inv_diag: &[f64], width: usize, x: &mut [f64]) {
-    let w = width;
-    let stride = w + 1;
-    let len = inv_diag.len();
-    // Forward: L y = b (row r pairs slots w − m.. with x[r − m..r]).
-    for r in 0..len {
-        let row = &l[r * stride..r * stride + w];
-        let m = w.min(r);
-        let s = dot(&row[w - m..], &x[r - m..r]);
-        x[r] = (x[r] - s) * inv_diag[r];
-    }
-    // Backward: Lᵀ x = y, column by column (row r of L is column r of Lᵀ).
-    for r in (0..len).rev() {
-        let row = &l[r * stride..r * stride + w];
-        let m = w.min(r);
-        let xr = x[r] * inv_diag[r];
-        x[r] = xr;
-        for (y, a) in x[r - m..r].iter_mut().zip(&row[w - m..]) {
-            *y -= a * xr;
-        }
-    }
-}
-
-/// λ = K p − b [m³/s] of one block, from the lower band of K and its mirror (the
-/// whole block at once; [`ReynoldsSystem::flux_residual`] is the same sum per node).
-fn band_residual(k: &[f64], width: usize, p: &[f64], b: &[f64], out: &mut [f64]) {
-    let w = width;
-    let stride = w + 1;
-    let len = p.len();
-    for (o, &bi) in out.iter_mut().zip(b) {
-        *o = -bi;
-    }
-    for r in 0..len {
-        let row = &k[r * stride..r * stride + stride];
-        let m = w.min(r);
-        // Lower part and diagonal of row r, then the mirrored upper part of column r.
-        out[r] += dot(&row[w - m..], &p[r - m..=r]);
-        let pr = p[r];
-        if pr != 0.0 {
-            for (o, a) in out[r - m..r].iter_mut().zip(&row[w - m..w]) {
-                *o += a * pr;
-            }
-        }
     }
 }
 
@@ -507,17 +365,21 @@ struct BandSystem {
     mesh_to_internal: Arc<[u32]>,
     element_dofs: Arc<[[u32; 4]]>,
     /// Band storage index of the element's local pair k = a (a + 1)/2 + b (b ≤ a),
-    /// i.e. of the lower of K's entries (r_a, r_b), (r_b, r_a); [`NO_DOF`] on edges.
+    /// i.e. of the lower of K's entries (r_a, r_b), (r_b, r_a); on edges the spare slot
+    /// after the band (`k_band`'s last entry, never read), so the scatter has no branch.
     element_pos: Arc<[[u32; 10]]>,
+    /// `element_dofs` with edge nodes sent to the spare right-hand-side entry n.
+    element_rows: Arc<[[u32; 4]]>,
     element_patch: Arc<[u32]>,
     tables: Arc<[PatchTables]>,
-    /// Assembled K, lower band (unmodified by cavitation).
+    /// Assembled K, lower band (unmodified by cavitation), and one spare slot.
     k_band: Vec<f64>,
     /// Cholesky factor of the cavitation-modified K, same layout.
     l_band: Vec<f64>,
     inv_diag: Vec<f64>,
     /// Scratch column of the factorisation (largest w + 1).
     column: Vec<f64>,
+    /// The three assembled right-hand sides, n entries and one spare (edge nodes).
     b0: Vec<f64>,
     b_top: Vec<f64>,
     b_bottom: Vec<f64>,
@@ -644,13 +506,14 @@ impl BandSystem {
         }
         let mut element_dofs = Vec::with_capacity(mesh.elements.len());
         let mut element_pos = Vec::with_capacity(mesh.elements.len());
+        let mut element_rows = Vec::with_capacity(mesh.elements.len());
         let mut element_patch = Vec::with_capacity(mesh.elements.len());
         for el in &mesh.elements {
             let dofs = el.nodes.map(|nd| match mesh.node_dof[nd as usize] {
                 NO_DOF => NO_DOF,
                 d => mesh_to_internal[d as usize],
             });
-            let mut pos = [NO_DOF; 10];
+            let mut pos = [base as u32; 10];
             for a in 0..4 {
                 for b in 0..=a {
                     let (ra, rb) = (dofs[a], dofs[b]);
@@ -667,6 +530,7 @@ impl BandSystem {
             }
             element_dofs.push(dofs);
             element_pos.push(pos);
+            element_rows.push(dofs.map(|d| if d == NO_DOF { n as u32 } else { d }));
             element_patch.push(el.patch as u32);
         }
         let tables: Vec<PatchTables> = mesh
@@ -681,15 +545,16 @@ impl BandSystem {
             mesh_to_internal: mesh_to_internal.into(),
             element_dofs: element_dofs.into(),
             element_pos: element_pos.into(),
+            element_rows: element_rows.into(),
             element_patch: element_patch.into(),
             tables: tables.into(),
-            k_band: vec![0.0; base],
+            k_band: vec![0.0; base + 1],
             l_band: vec![0.0; base],
             inv_diag: vec![0.0; n],
             column: vec![0.0; width_max + 1],
-            b0: vec![0.0; n],
-            b_top: vec![0.0; n],
-            b_bottom: vec![0.0; n],
+            b0: vec![0.0; n + 1],
+            b_top: vec![0.0; n + 1],
+            b_bottom: vec![0.0; n + 1],
             b: vec![0.0; n],
             p: vec![0.0; n],
             dp: vec![0.0; 2 * n],
@@ -731,25 +596,30 @@ impl BandSystem {
         self.b0.fill(0.0);
         self.b_top.fill(0.0);
         self.b_bottom.fill(0.0);
-        for e in 0..self.element_dofs.len() {
-            let t = &self.tables[self.element_patch[e] as usize];
-            let gq = 4 * e..4 * e + 4;
-            let (cq, fq, flq, stq, sbq) = (
-                &g.coefficient[gq.clone()],
-                &g.source[gq.clone()],
-                &g.flux[gq.clone()],
-                &g.squeeze_top[gq.clone()],
-                &g.squeeze_bottom[gq],
-            );
+        let ne = self.element_rows.len();
+        let q = 4 * ne;
+        // Per element: its patch tables, scatter targets and 4 Gauss points of each input.
+        let elements = self.element_patch[..ne]
+            .iter()
+            .zip(&self.element_rows[..ne])
+            .zip(&self.element_pos[..ne])
+            .zip(g.coefficient[..q].chunks_exact(4))
+            .zip(g.source[..q].chunks_exact(4))
+            .zip(g.flux[..q].chunks_exact(4))
+            .zip(g.squeeze_top[..q].chunks_exact(4))
+            .zip(g.squeeze_bottom[..q].chunks_exact(4));
+        for (((((((&patch, rows), pos), cq), fq), flq), stq), sbq) in elements {
+            let t = &self.tables[patch as usize];
             let mut ke = [0.0f64; 10];
             let mut be = [0.0f64; 4];
             let mut bt = [0.0f64; 4];
             let mut bb = [0.0f64; 4];
             for q in 0..4 {
                 let (c, f, fl, st, sb) = (cq[q], fq[q], flq[q], stq[q], sbq[q]);
+                let (mass, dn_dy) = (&t.mass[q], &t.dn_dy_weighted[q]);
                 for a in 0..4 {
-                    let m = t.mass[q][a];
-                    be[a] += -f * m + fl * t.dn_dy_weighted[q][a];
+                    let m = mass[a];
+                    be[a] += -f * m + fl * dn_dy[a];
                     bt[a] -= st * m;
                     bb[a] -= sb * m;
                 }
@@ -758,20 +628,15 @@ impl BandSystem {
                     *k += c * s;
                 }
             }
-            let dofs = &self.element_dofs[e];
+            // Edge nodes and pairs land in the spare entries: no branches.
             for a in 0..4 {
-                let da = dofs[a];
-                if da != NO_DOF {
-                    let da = da as usize;
-                    self.b0[da] += be[a];
-                    self.b_top[da] += bt[a];
-                    self.b_bottom[da] += bb[a];
-                }
+                let da = rows[a] as usize;
+                self.b0[da] += be[a];
+                self.b_top[da] += bt[a];
+                self.b_bottom[da] += bb[a];
             }
-            for (&k, &v) in self.element_pos[e].iter().zip(&ke) {
-                if k != NO_DOF {
-                    self.k_band[k as usize] += v;
-                }
+            for (&k, &v) in pos.iter().zip(&ke) {
+                self.k_band[k as usize] += v;
             }
         }
     }
@@ -780,7 +645,8 @@ impl BandSystem {
     /// started from the current cavitation set (p only; see
     /// [`ReynoldsSystem::solve_rate_derivatives`]).
     pub fn solve(&mut self, de_top: f64, de_bottom: f64) -> Result<SolveStats, SkirtError> {
-        let sources = (&self.b0[..], &self.b_top[..], &self.b_bottom[..]);
+        let n = self.n;
+        let sources = (&self.b0[..n], &self.b_top[..n], &self.b_bottom[..n]);
         let lambda_tol = squeeze_rhs(&mut self.b, sources, de_top, de_bottom)?;
         let mut passes = 0;
         // First row of each block whose factor must be recomputed (len = up to date).
@@ -878,10 +744,11 @@ impl BandSystem {
                     dst[w] = src[w];
                 } else {
                     let lo = r.saturating_sub(w);
-                    dst[..w + lo - r].fill(0.0);
-                    for c in lo..r {
-                        let s = w + c - r;
-                        dst[s] = if cav[c] { 0.0 } else { src[s] };
+                    let s0 = w + lo - r;
+                    dst[..s0].fill(0.0);
+                    // Columns of cavitated nodes become +0.0: a bit mask, no branch.
+                    for ((d, &v), &cc) in dst[s0..w].iter_mut().zip(&src[s0..w]).zip(&cav[lo..r]) {
+                        *d = f64::from_bits(v.to_bits() & (cc as u64).wrapping_sub(1));
                     }
                     dst[w] = src[w];
                 }
@@ -925,7 +792,12 @@ impl BandSystem {
     /// See [`ReynoldsSystem::solve_rate_derivatives`].
     fn solve_rate_derivatives(&mut self) {
         let n = self.n;
-        rate_rhs(&mut self.dp, &self.b_top, &self.b_bottom, &self.cavitated);
+        rate_rhs(
+            &mut self.dp,
+            &self.b_top[..n],
+            &self.b_bottom[..n],
+            &self.cavitated,
+        );
         let (top, bottom) = self.dp.split_at_mut(n);
         for blk in self.blocks.iter() {
             let rows = blk.start..blk.start + blk.len;

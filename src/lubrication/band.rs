@@ -1,0 +1,434 @@
+//! Banded Cholesky kernels of the Reynolds solve ([`super::reynolds`]): factorisation,
+//! triangular solves and the residual of one band block, stored by rows (stride w + 1,
+//! the diagonal last; slot s of row r is column r − w + s).
+//!
+//! Each kernel has one body written for a half-bandwidth known at compile time, so the
+//! loops of full-width columns and rows unroll into straight-line code (issue 12): the
+//! common widths (4–16, 20, 24, 32, 48: the default mesh has w = 12, the fast setting
+//! 6) get their own instance, every other width the same body with a run-time width.
+//! Both do the same operations on every entry in the same order, so the factor and the
+//! solutions are bit for bit those of the run-time path (a test checks every width
+//! against it).
+
+/// Σ a_k b_k over `a` (and the same length of `b`), in four interleaved partial sums (a
+/// fixed order, so results are reproducible; the lanes break the add latency chain).
+#[inline(always)]
+pub(super) fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let n = a.len();
+    let b = &b[..n];
+    let mut acc = [0.0f64; 4];
+    let mut k = 0;
+    while k + 4 <= n {
+        acc[0] += a[k] * b[k];
+        acc[1] += a[k + 1] * b[k + 1];
+        acc[2] += a[k + 2] * b[k + 2];
+        acc[3] += a[k + 3] * b[k + 3];
+        k += 4;
+    }
+    // The remainder k = 4q + j goes to lane j, spelt out: an array indexed by k & 3
+    // kept the lanes in memory (the same sums in the same order).
+    let rest = n - k;
+    if rest > 0 {
+        acc[0] += a[k] * b[k];
+    }
+    if rest > 1 {
+        acc[1] += a[k + 1] * b[k + 1];
+    }
+    if rest > 2 {
+        acc[2] += a[k + 2] * b[k + 2];
+    }
+    (acc[0] + acc[1]) + (acc[2] + acc[3])
+}
+
+/// A half-bandwidth: `W` if nonzero (compile-time), else the run-time `w`.
+#[derive(Clone, Copy)]
+struct Width<const W: usize>(usize);
+
+impl<const W: usize> Width<W> {
+    #[inline(always)]
+    fn get(self) -> usize {
+        if W == 0 {
+            self.0
+        } else {
+            W
+        }
+    }
+}
+
+/// Calls `$f::<W>` for the specialised widths, `$f::<0>` (run-time width) otherwise.
+macro_rules! dispatch_width {
+    ($w:expr, $f:ident($($arg:expr),*)) => {
+        match $w {
+            4 => $f::<4>($($arg),*),
+            5 => $f::<5>($($arg),*),
+            6 => $f::<6>($($arg),*),
+            7 => $f::<7>($($arg),*),
+            8 => $f::<8>($($arg),*),
+            9 => $f::<9>($($arg),*),
+            10 => $f::<10>($($arg),*),
+            11 => $f::<11>($($arg),*),
+            12 => $f::<12>($($arg),*),
+            13 => $f::<13>($($arg),*),
+            14 => $f::<14>($($arg),*),
+            15 => $f::<15>($($arg),*),
+            16 => $f::<16>($($arg),*),
+            20 => $f::<20>($($arg),*),
+            24 => $f::<24>($($arg),*),
+            32 => $f::<32>($($arg),*),
+            48 => $f::<48>($($arg),*),
+            _ => $f::<0>($($arg),*),
+        }
+    };
+}
+
+/// Banded Cholesky LLᵀ of one block in place, right-looking (column by column: scale
+/// the column, then a symmetric rank-1 update of the w × w trailing triangle, done as
+/// contiguous row axpys, so there are no short dot-product chains). `l` holds the
+/// block's rows (stride w + 1, diagonal last; slot s of row r is column r − w + s,
+/// slots of columns before the block are zero). Rows `..from` must already hold the
+/// factor (they do not depend on the later rows); rows `from..` hold the matrix and
+/// are overwritten by the factor, bit for bit as in a full factorisation (the updates
+/// from columns `from − w..from` are replayed on them first, in the same order).
+/// `inv_diag` gets 1/L_rr; `col` is scratch of length ≥ w + 1. Rows flagged in
+/// `identity` have zero off-diagonals in the matrix, so their column of L is exactly
+/// zero and is skipped. `false` if a pivot is not positive.
+pub(super) fn band_cholesky(
+    l: &mut [f64],
+    inv_diag: &mut [f64],
+    width: usize,
+    from: usize,
+    col: &mut [f64],
+    identity: &[bool],
+) -> bool {
+    dispatch_width!(width, cholesky_w(l, inv_diag, width, from, col, identity))
+}
+
+/// [`band_cholesky`] with the same steps run at the run-time width only (the reference
+/// of the width-specialised instances).
+#[cfg(test)]
+pub(super) fn band_cholesky_dyn(
+    l: &mut [f64],
+    inv_diag: &mut [f64],
+    width: usize,
+    from: usize,
+    col: &mut [f64],
+    identity: &[bool],
+) -> bool {
+    cholesky_w::<0>(l, inv_diag, width, from, col, identity)
+}
+
+#[inline(always)]
+fn cholesky_w<const W: usize>(
+    l: &mut [f64],
+    inv_diag: &mut [f64],
+    width: usize,
+    from: usize,
+    col: &mut [f64],
+    identity: &[bool],
+) -> bool {
+    let w = Width::<W>(width).get();
+    let stride = w + 1;
+    let len = inv_diag.len();
+    let col = &mut col[..stride];
+    let identity = &identity[..len];
+    for c in from.saturating_sub(w)..len {
+        let m = w.min(len - 1 - c);
+        // First row below c that is (re)computed here.
+        let first = if c < from { from - c } else { 1 };
+        if c >= from {
+            let d = l[c * stride + w];
+            if !(d.is_finite() && d > 0.0) {
+                return false;
+            }
+            let d = d.sqrt();
+            l[c * stride + w] = d;
+            inv_diag[c] = 1.0 / d;
+        }
+        if identity[c] {
+            // Identity-coupled (cavitated) row: its column of L is zero.
+            continue;
+        }
+        let inv = inv_diag[c];
+        if m == w && first == 1 {
+            // A full column, all of it recomputed: fixed trip counts.
+            full_column(&mut l[c * stride..(c + w + 1) * stride], w, inv, col);
+            continue;
+        }
+        // Column c below the diagonal: L(c + j, c) at row c + j, slot w − j.
+        for j in 1..first.min(m + 1) {
+            col[j] = l[(c + j) * stride + w - j];
+        }
+        for j in first..=m {
+            let k = (c + j) * stride + w - j;
+            let v = l[k] * inv;
+            l[k] = v;
+            col[j] = v;
+        }
+        // Row c + i, columns c + 1..=c + i (slots w − i + 1..=w) −= L(c+i, c) L(c+j, c).
+        for i in first..=m {
+            let f = col[i];
+            if f == 0.0 {
+                continue;
+            }
+            let r0 = (c + i) * stride + w + 1 - i;
+            for (x, &y) in l[r0..r0 + i].iter_mut().zip(&col[1..=i]) {
+                *x -= f * y;
+            }
+        }
+    }
+    true
+}
+
+/// One full column step of [`cholesky_w`]: `rows` are rows c..=c + w of the band
+/// (c's own row first), the pivot already taken (`inv` = 1/L_cc).
+#[inline(always)]
+fn full_column(rows: &mut [f64], w: usize, inv: f64, col: &mut [f64]) {
+    let stride = w + 1;
+    let rows = &mut rows[..(w + 1) * stride];
+    let col = &mut col[..w + 1];
+    for j in 1..=w {
+        let k = j * stride + w - j;
+        let v = rows[k] * inv;
+        rows[k] = v;
+        col[j] = v;
+    }
+    if w > MAX_UNROLLED {
+        for i in 1..=w {
+            trailing_row(rows, w, i, col);
+        }
+        return;
+    }
+    // Row c + i updates i entries: one instance per i, so each has a fixed trip count.
+    macro_rules! rows_up_to {
+        ($($i:literal)*) => {
+            $(
+                if $i <= w {
+                    trailing_row_fixed::<$i>(rows, w, col);
+                }
+            )*
+        };
+    }
+    rows_up_to!(1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16 17 18 19 20 21 22 23 24
+        25 26 27 28 29 30 31 32 33 34 35 36 37 38 39 40 41 42 43 44 45 46 47 48);
+}
+
+/// Widths up to which [`full_column`] updates each trailing row with a fixed length.
+const MAX_UNROLLED: usize = 48;
+
+/// Row c + i of the trailing triangle −= L(c+i, c) L(c+1..=c+i, c) (slots w − i + 1..=w).
+#[inline(always)]
+fn trailing_row(rows: &mut [f64], w: usize, i: usize, col: &[f64]) {
+    let f = col[i];
+    if f == 0.0 {
+        return;
+    }
+    let r0 = i * (w + 1) + w + 1 - i;
+    for (x, &y) in rows[r0..r0 + i].iter_mut().zip(&col[1..=i]) {
+        *x -= f * y;
+    }
+}
+
+/// [`trailing_row`] for a row length `I` known at compile time.
+#[inline(always)]
+fn trailing_row_fixed<const I: usize>(rows: &mut [f64], w: usize, col: &[f64]) {
+    let f = col[I];
+    if f == 0.0 {
+        return;
+    }
+    let r0 = I * (w + 1) + w + 1 - I;
+    let x = &mut rows[r0..r0 + I];
+    let y = &col[1..=I];
+    for j in 0..I {
+        x[j] -= f * y[j];
+    }
+}
+
+/// Solves L Lᵀ x = b in place for one block factor from [`band_cholesky`].
+pub(super) fn band_solve(l: &[f64], inv_diag: &[f64], width: usize, x: &mut [f64]) {
+    dispatch_width!(width, solve_w(l, inv_diag, width, x))
+}
+
+/// [`band_solve`] at the run-time width only.
+#[cfg(test)]
+pub(super) fn band_solve_dyn(l: &[f64], inv_diag: &[f64], width: usize, x: &mut [f64]) {
+    solve_w::<0>(l, inv_diag, width, x)
+}
+
+#[inline(always)]
+fn solve_w<const W: usize>(l: &[f64], inv_diag: &[f64], width: usize, x: &mut [f64]) {
+    let w = Width::<W>(width).get();
+    let stride = w + 1;
+    let len = inv_diag.len();
+    let x = &mut x[..len];
+    // Forward: L y = b (row r pairs slots w − m.. with x[r − m..r]).
+    for r in 0..len {
+        let row = &l[r * stride..r * stride + w];
+        let s = if r >= w {
+            dot(&row[..w], &x[r - w..r])
+        } else {
+            dot(&row[w - r..], &x[..r])
+        };
+        x[r] = (x[r] - s) * inv_diag[r];
+    }
+    // Backward: Lᵀ x = y, column by column (row r of L is column r of Lᵀ).
+    for r in (0..len).rev() {
+        let row = &l[r * stride..r * stride + w];
+        let m = w.min(r);
+        let xr = x[r] * inv_diag[r];
+        x[r] = xr;
+        if m == w {
+            for (y, a) in x[r - w..r].iter_mut().zip(&row[..w]) {
+                *y -= a * xr;
+            }
+        } else {
+            for (y, a) in x[r - m..r].iter_mut().zip(&row[w - m..]) {
+                *y -= a * xr;
+            }
+        }
+    }
+}
+
+/// λ = K p − b [m³/s] of one block, from the lower band of K and its mirror (the
+/// whole block at once; `ReynoldsSystem::flux_residual` is the same sum per node).
+pub(super) fn band_residual(k: &[f64], width: usize, p: &[f64], b: &[f64], out: &mut [f64]) {
+    dispatch_width!(width, residual_w(k, width, p, b, out))
+}
+
+/// [`band_residual`] at the run-time width only.
+#[cfg(test)]
+pub(super) fn band_residual_dyn(k: &[f64], width: usize, p: &[f64], b: &[f64], out: &mut [f64]) {
+    residual_w::<0>(k, width, p, b, out)
+}
+
+#[inline(always)]
+fn residual_w<const W: usize>(k: &[f64], width: usize, p: &[f64], b: &[f64], out: &mut [f64]) {
+    let w = Width::<W>(width).get();
+    let stride = w + 1;
+    let len = p.len();
+    let out = &mut out[..len];
+    for (o, &bi) in out.iter_mut().zip(&b[..len]) {
+        *o = -bi;
+    }
+    for r in 0..len {
+        let row = &k[r * stride..r * stride + stride];
+        let pr = p[r];
+        // Lower part and diagonal of row r, then the mirrored upper part of column r.
+        if r >= w {
+            out[r] += dot(&row[..=w], &p[r - w..=r]);
+            if pr != 0.0 {
+                for (o, a) in out[r - w..r].iter_mut().zip(&row[..w]) {
+                    *o += a * pr;
+                }
+            }
+        } else {
+            out[r] += dot(&row[w - r..], &p[..=r]);
+            if pr != 0.0 {
+                for (o, a) in out[..r].iter_mut().zip(&row[w - r..w]) {
+                    *o += a * pr;
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A symmetric positive definite band (diagonally dominant, with some exact zeros
+    /// inside the band and some identity rows), deterministic from `seed`.
+    fn band_matrix(len: usize, w: usize, seed: u64) -> (Vec<f64>, Vec<bool>) {
+        let stride = w + 1;
+        let mut s = seed;
+        let mut next = || {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((s >> 11) as f64) / ((1u64 << 53) as f64)
+        };
+        let identity: Vec<bool> = (0..len).map(|_| next() < 0.15).collect();
+        let mut k = vec![0.0; len * stride];
+        for r in 0..len {
+            for sl in 0..w {
+                let c = (r + sl) as isize - w as isize;
+                if c < 0 || identity[r] || identity[c as usize] {
+                    continue;
+                }
+                let v = next();
+                k[r * stride + sl] = if v < 0.2 { 0.0 } else { -v };
+            }
+            k[r * stride + w] = 2.0 * w as f64 + 1.0 + next();
+        }
+        (k, identity)
+    }
+
+    #[test]
+    fn every_width_instance_is_bit_for_bit_the_run_time_path() {
+        for w in 1..=50usize {
+            for len in [1, w.saturating_sub(1).max(1), w + 1, 3 * w + 5] {
+                let (k, identity) = band_matrix(len, w, (w * 1000 + len) as u64);
+                let mut col = vec![0.0; w + 1];
+                let mut l_ref = k.clone();
+                let mut inv_ref = vec![0.0; len];
+                assert!(band_cholesky_dyn(
+                    &mut l_ref,
+                    &mut inv_ref,
+                    w,
+                    0,
+                    &mut col,
+                    &identity
+                ));
+                let mut l = k.clone();
+                let mut inv = vec![0.0; len];
+                assert!(band_cholesky(&mut l, &mut inv, w, 0, &mut col, &identity));
+                assert!(l
+                    .iter()
+                    .zip(&l_ref)
+                    .all(|(a, b)| a.to_bits() == b.to_bits()));
+                assert!(inv
+                    .iter()
+                    .zip(&inv_ref)
+                    .all(|(a, b)| a.to_bits() == b.to_bits()));
+                // Refactorisation from a middle row reproduces the full factor.
+                let from = len / 2;
+                let mut l_part = l_ref.clone();
+                l_part[from * (w + 1)..].copy_from_slice(&k[from * (w + 1)..]);
+                let mut inv_part = inv_ref.clone();
+                assert!(band_cholesky(
+                    &mut l_part,
+                    &mut inv_part,
+                    w,
+                    from,
+                    &mut col,
+                    &identity
+                ));
+                assert!(l_part
+                    .iter()
+                    .zip(&l_ref)
+                    .all(|(a, b)| a.to_bits() == b.to_bits()));
+                // Solve and residual: bit for bit, and the solve solves.
+                let b: Vec<f64> = (0..len).map(|i| (i as f64 * 0.37).sin()).collect();
+                let mut x_ref = b.clone();
+                band_solve_dyn(&l_ref, &inv_ref, w, &mut x_ref);
+                let mut x = b.clone();
+                band_solve(&l, &inv, w, &mut x);
+                assert!(x
+                    .iter()
+                    .zip(&x_ref)
+                    .all(|(a, b)| a.to_bits() == b.to_bits()));
+                let (mut res, mut res_ref) = (vec![0.0; len], vec![0.0; len]);
+                band_residual(&k, w, &x, &b, &mut res);
+                band_residual_dyn(&k, w, &x, &b, &mut res_ref);
+                assert!(res
+                    .iter()
+                    .zip(&res_ref)
+                    .all(|(a, b)| a.to_bits() == b.to_bits()));
+                let scale = b.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+                assert!(
+                    res.iter().all(|r| r.abs() <= 1e-12 * scale * w as f64),
+                    "w {w}, len {len}: residual {res:?}"
+                );
+            }
+        }
+    }
+}
