@@ -255,6 +255,19 @@ impl FlowFactors {
     }
 }
 
+/// The cubics c₀ + t (c₁ + t (c₂ + t c₃)) of every lane of power-major coefficients
+/// `c[power][lane]` (lane by lane the Horner steps of one cubic, so bit for bit).
+#[inline(always)]
+fn horner<const N: usize>(c: &[[f64; N]; 4], t: f64) -> [f64; N] {
+    let mut v = c[3];
+    for p in (0..3).rev() {
+        for j in 0..N {
+            v[j] = c[p][j] + t * v[j];
+        }
+    }
+    v
+}
+
 /// One tabulated range of [`FlowFactorTable`]: `count` intervals of width `step` from
 /// `start` (film parameter H [1]).
 struct TableRange {
@@ -309,10 +322,12 @@ const TABLE_FACTORS: usize = 6;
 /// max(|φ|, 1e-6) for every factor (φx 8e-9, Φs 3e-7, φc 2e-8, φf 2e-6, φfs 9e-6, φfp
 /// 7e-6 near its zero at H ≈ 0.5; test `tabulated_flow_factors_match_the_formulas`).
 pub struct FlowFactorTable {
-    /// [interval][factor][power of t] of the first two ranges.
-    coefficients: Vec<[[f64; 4]; TABLE_FACTORS]>,
-    /// [interval][Φs, φf][power of t] of the last range (H > 80.5).
-    far: Vec<[[f64; 4]; 2]>,
+    /// [interval][power of t][factor] of the first two ranges (power-major, so the six
+    /// cubics of a lookup run side by side in vector lanes, each lane the same Horner
+    /// steps as alone).
+    coefficients: Vec<[[f64; TABLE_FACTORS]; 4]>,
+    /// [interval][power of t][Φs, φf] of the last range (H > 80.5).
+    far: Vec<[[f64; 2]; 4]>,
     /// [interval][power of t] of the mean gap T(H) on [H_FLOOR, 3)
     /// ([`FlowFactorTable::mean_gap_ratio`]).
     mean_gap: Vec<[f64; 4]>,
@@ -344,7 +359,9 @@ impl Default for FlowFactorTable {
 impl FlowFactorTable {
     /// Builds the table (about 6000 evaluations of the closed forms).
     pub fn new() -> Self {
-        let mut coefficients = Vec::with_capacity(TABLE_RANGES.iter().map(|r| r.count).sum());
+        // Built factor-major ([interval][factor][power]), stored power-major.
+        let mut coefficients: Vec<[[f64; 4]; TABLE_FACTORS]> =
+            Vec::with_capacity(TABLE_RANGES.iter().map(|r| r.count).sum());
         for r in &TABLE_RANGES {
             for i in 0..r.count {
                 let a = r.start + i as f64 * r.step;
@@ -379,8 +396,14 @@ impl FlowFactorTable {
             }
         }
         let near = TABLE_RANGES[0].count + TABLE_RANGES[1].count;
-        let far = coefficients[near..].iter().map(|c| [c[1], c[3]]).collect();
-        coefficients.truncate(near);
+        let far = coefficients[near..]
+            .iter()
+            .map(|c| std::array::from_fn(|k| [c[1][k], c[3][k]]))
+            .collect();
+        let coefficients = coefficients[..near]
+            .iter()
+            .map(|c| std::array::from_fn(|k| std::array::from_fn(|j| c[j][k])))
+            .collect();
         // T(H) as a cubic Hermite with the exact values and slopes T′ = φc at the knots
         // (the left limit of φc at H = 3, where the fit ends at 1.0015).
         let n = ((3.0 - H_FLOOR) * MEAN_GAP_PER_UNIT).round() as usize;
@@ -440,8 +463,8 @@ impl FlowFactorTable {
         // below, `locate` always finds one of the first two ranges
         match self.locate(h) {
             Some((i, t, _)) => {
-                let c = &self.coefficients[i][0];
-                c[0] + t * (c[1] + t * (c[2] + t * c[3]))
+                let c = &self.coefficients[i];
+                c[0][0] + t * (c[1][0] + t * (c[2][0] + t * c[3][0]))
             }
             None => 1.0,
         }
@@ -473,9 +496,9 @@ impl FlowFactorTable {
         let h = h_ratio.max(H_FLOOR);
         match self.locate(h) {
             Some((i, t, _)) => {
-                let c = match i.checked_sub(self.coefficients.len()) {
-                    Some(f) => &self.far[f][0],
-                    None => &self.coefficients[i][1],
+                let c: [f64; 4] = match i.checked_sub(self.coefficients.len()) {
+                    Some(f) => self.far[f].map(|p| p[0]),
+                    None => self.coefficients[i].map(|p| p[1]),
                 };
                 vr_diff * (c[0] + t * (c[1] + t * (c[2] + t * c[3])))
             }
@@ -490,27 +513,25 @@ impl FlowFactorTable {
         let h = h_ratio.max(H_FLOOR);
         match self.locate(h) {
             Some((i, t, _)) if i >= self.coefficients.len() => {
-                let c = &self.far[i - self.coefficients.len()];
-                let v = |j: usize| c[j][0] + t * (c[j][1] + t * (c[j][2] + t * c[j][3]));
+                let v = horner(&self.far[i - self.coefficients.len()], t);
                 FlowFactors {
                     phi_x: 1.0,
-                    phi_s: vr_diff * v(0),
+                    phi_s: vr_diff * v[0],
                     phi_c: 1.0,
-                    phi_f: v(1),
+                    phi_f: v[1],
                     phi_fs: 0.0,
                     phi_fp: 1.0,
                 }
             }
             Some((i, t, _)) => {
-                let c = &self.coefficients[i];
-                let v = |j: usize| c[j][0] + t * (c[j][1] + t * (c[j][2] + t * c[j][3]));
+                let v = horner(&self.coefficients[i], t);
                 FlowFactors {
-                    phi_x: v(0),
-                    phi_s: vr_diff * v(1),
-                    phi_c: v(2),
-                    phi_f: v(3),
-                    phi_fs: vr_diff * v(4),
-                    phi_fp: v(5),
+                    phi_x: v[0],
+                    phi_s: vr_diff * v[1],
+                    phi_c: v[2],
+                    phi_f: v[3],
+                    phi_fs: vr_diff * v[4],
+                    phi_fp: v[5],
                 }
             }
             None => FlowFactors::at(h_ratio, vr_diff),
@@ -526,19 +547,19 @@ impl FlowFactorTable {
         let h = h_ratio.max(H_FLOOR);
         match self.locate(h) {
             Some((i, t, _)) if i >= self.coefficients.len() => {
-                let c = &self.far[i - self.coefficients.len()][1];
+                let c = &self.far[i - self.coefficients.len()];
                 FlowFactors {
                     phi_x: f64::NAN,
                     phi_s: f64::NAN,
                     phi_c: f64::NAN,
-                    phi_f: c[0] + t * (c[1] + t * (c[2] + t * c[3])),
+                    phi_f: c[0][1] + t * (c[1][1] + t * (c[2][1] + t * c[3][1])),
                     phi_fs: 0.0,
                     phi_fp: 1.0,
                 }
             }
             Some((i, t, _)) => {
                 let c = &self.coefficients[i];
-                let v = |j: usize| c[j][0] + t * (c[j][1] + t * (c[j][2] + t * c[j][3]));
+                let v = |j: usize| c[0][j] + t * (c[1][j] + t * (c[2][j] + t * c[3][j]));
                 FlowFactors {
                     phi_x: f64::NAN,
                     phi_s: f64::NAN,
@@ -564,11 +585,11 @@ impl FlowFactorTable {
                 // Below the floor the factors are held constant: zero slope.
                 let scale = if h_ratio > H_FLOOR { inv_step } else { 0.0 };
                 let d = |j: usize| {
-                    let c = match (far, j) {
-                        (Some(f), 1) => &f[0],
-                        (Some(f), 3) => &f[1],
+                    let c: [f64; 4] = match (far, j) {
+                        (Some(f), 1) => f.map(|p| p[0]),
+                        (Some(f), 3) => f.map(|p| p[1]),
                         (Some(_), _) => return 0.0,
-                        (None, _) => &self.coefficients[i][j],
+                        (None, _) => self.coefficients[i].map(|p| p[j]),
                     };
                     scale * (c[1] + t * (2.0 * c[2] + t * 3.0 * c[3]))
                 };

@@ -902,6 +902,7 @@ impl FilmSolver {
             _ => (&[], &[]),
         };
         let contact_load = &mut self.contact_load[..n];
+        let couette_shear = &mut self.couette_shear[..n];
         let deflection = deflection.map(|(d, dy)| (&d[..n], &dy[..n]));
         let table = &*self.flow;
         for i in 0..n {
@@ -947,7 +948,7 @@ impl FilmSolver {
             // Couette shear and asperity friction along +y on the piston.
             let dfy_v = -u * mu * (ff.phi_f + ff.phi_fs) / hr * w;
             let dfy_c = -self.boundary_friction * sliding * pc;
-            self.couette_shear[i] = dfy_v;
+            couette_shear[i] = dfy_v;
             out.friction_viscous_n += dfy_v;
             out.friction_contact_n += dfy_c;
             out.moment_nm += lever[i] * (dfy_v + dfy_c);
