@@ -9,7 +9,7 @@
 pub const H_FLOOR: f64 = 0.5;
 
 /// All flow and shear-stress factors at one point.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct FlowFactors {
     /// Pressure flow factor φx = φy (isotropic).
     pub phi_x: f64,
@@ -432,7 +432,7 @@ impl FlowFactorTable {
 
     /// Interval index, local t ∈ [0, 1] and 1/ΔH of H (already clamped at [`H_FLOOR`]);
     /// None above [`TABLE_H_MAX`] (and for NaN).
-    #[inline]
+    #[inline(always)]
     fn locate(&self, h: f64) -> Option<(usize, f64, f64)> {
         let mut first = 0;
         for r in &TABLE_RANGES {
@@ -508,7 +508,7 @@ impl FlowFactorTable {
 
     /// Factors at film parameter `h_ratio` = h/σ [1] with `vr_diff` = V_r1 − V_r2, as
     /// [`FlowFactors::at`] within the table error.
-    #[inline]
+    #[inline(always)]
     pub fn at(&self, h_ratio: f64, vr_diff: f64) -> FlowFactors {
         let h = h_ratio.max(H_FLOOR);
         match self.locate(h) {

@@ -34,7 +34,7 @@ use super::ehd::{
     JACOBIAN_REFRESH_RATIO, KINEMATIC_INPUTS,
 };
 use super::film::{SkirtGeometry, FILM_FLOOR_RATIO};
-use super::flow_factors::FlowFactorTable;
+use super::flow_factors::{FlowFactorTable, FlowFactors};
 use super::forces::{pressure_loads, PressureWeights};
 use super::jfo_film::{FilmInputs, JfoBalance, JfoFilm, JfoWarmStart};
 use super::mesh::{Mesh, NO_DOF};
@@ -905,57 +905,93 @@ impl FilmSolver {
         let couette_shear = &mut self.couette_shear[..n];
         let deflection = deflection.map(|(d, dy)| (&d[..n], &dy[..n]));
         let table = &*self.flow;
-        for i in 0..n {
-            let (cos_a, y) = (cos_alpha[i], y_m[i]);
-            let e = k.e_top_m + de_dy * y;
-            let (d, d_dy) = deflection.map_or((0.0, 0.0), |(d, dy)| (d[i], dy[i]));
-            let mut h = c + profile_m[i] - e * cos_a + d;
-            if LINER {
-                h += liner_m[i];
+        let contact = &self.contact;
+        let (vr_diff, boundary_friction) = (self.vr_diff, self.boundary_friction);
+        // In chunks of Gauss points, four passes that each keep few values live: the
+        // gap, the table lookups, the per-point outputs (straight-line arithmetic), and
+        // the load sums in point order (the same operations and order as one pass).
+        let mut start = 0;
+        while start < n {
+            let end = (start + GAUSS_CHUNK).min(n);
+            let m = end - start;
+            let mut ratio = [0.0f64; GAUSS_CHUNK];
+            let mut gap = [0.0f64; GAUSS_CHUNK];
+            let mut slope = [0.0f64; GAUSS_CHUNK];
+            for j in 0..m {
+                let i = start + j;
+                let (cos_a, y) = (cos_alpha[i], y_m[i]);
+                let e = k.e_top_m + de_dy * y;
+                let (d, d_dy) = deflection.map_or((0.0, 0.0), |(d, dy)| (d[i], dy[i]));
+                let mut h = c + profile_m[i] - e * cos_a + d;
+                if LINER {
+                    h += liner_m[i];
+                }
+                // H = h/σ, shared by the flow factors and the asperity contact.
+                ratio[j] = h * inv_sigma;
+                gap[j] = h;
+                let mut dh_dy = profile_slope[i] - de_dy * cos_a + d_dy;
+                if LINER {
+                    // skirt-fixed wedge minus liner-fixed wedge (module docs)
+                    dh_dy -= liner_slope[i];
+                }
+                slope[j] = dh_dy;
             }
-            // H = h/σ, shared by the flow factors and the asperity contact.
-            let ratio = h * inv_sigma;
-            let ff = if REYNOLDS {
-                table.at(ratio, self.vr_diff)
-            } else {
-                table.shear_factors(ratio, self.vr_diff)
-            };
-            let (hr, mut dh_dy, sq) = if h > h_floor {
-                (h, profile_slope[i] - de_dy * cos_a + d_dy, -cos_a)
-            } else {
-                (h_floor, 0.0, 0.0)
-            };
-            if LINER && h > h_floor {
-                // skirt-fixed wedge minus liner-fixed wedge (module docs)
-                dh_dy -= liner_slope[i];
+            let mut ff = [FlowFactors::default(); GAUSS_CHUNK];
+            let mut f52 = [0.0f64; GAUSS_CHUNK];
+            for j in 0..m {
+                ff[j] = if REYNOLDS {
+                    table.at(ratio[j], vr_diff)
+                } else {
+                    table.shear_factors(ratio[j], vr_diff)
+                };
+                f52[j] = contact.f52(ratio[j]);
             }
-            if REYNOLDS {
-                let frac = fraction[i];
-                coefficient[i] = ff.phi_x * hr * hr * hr * inv_12mu;
-                source[i] = 0.5 * u * ff.phi_c * dh_dy;
-                flux[i] = -0.5 * u * sigma * ff.phi_s;
-                squeeze_top[i] = ff.phi_c * sq * (1.0 - frac);
-                squeeze_bottom[i] = ff.phi_c * sq * frac;
+            let mut dfx = [0.0f64; GAUSS_CHUNK];
+            let mut dfy_c = [0.0f64; GAUSS_CHUNK];
+            for j in 0..m {
+                let i = start + j;
+                let (ff, h) = (&ff[j], gap[j]);
+                let cos_a = cos_alpha[i];
+                let (hr, dh_dy, sq) = if h > h_floor {
+                    (h, slope[j], -cos_a)
+                } else {
+                    (h_floor, 0.0, 0.0)
+                };
+                if REYNOLDS {
+                    let frac = fraction[i];
+                    coefficient[i] = ff.phi_x * hr * hr * hr * inv_12mu;
+                    source[i] = 0.5 * u * ff.phi_c * dh_dy;
+                    flux[i] = -0.5 * u * sigma * ff.phi_s;
+                    squeeze_top[i] = ff.phi_c * sq * (1.0 - frac);
+                    squeeze_bottom[i] = ff.phi_c * sq * frac;
+                }
+                let w = weight[i];
+                poiseuille[i] = ff.phi_fp * 0.5 * hr * w;
+                // Asperity normal force and moment (force balance in `forces`).
+                let pc = contact_pa * f52[j] * w;
+                contact_load[i] = pc;
+                dfx[j] = -pc * cos_a;
+                // Couette shear and asperity friction along +y on the piston.
+                couette_shear[i] = -u * mu * (ff.phi_f + ff.phi_fs) / hr * w;
+                dfy_c[j] = -boundary_friction * sliding * pc;
             }
-            let w = weight[i];
-            poiseuille[i] = ff.phi_fp * 0.5 * hr * w;
-            // Asperity normal force and moment (force balance in `forces`).
-            let pc = contact_pa * self.contact.f52(ratio) * w;
-            contact_load[i] = pc;
-            let dfx = -pc * cos_a;
-            out.lateral_n += dfx;
-            out.moment_nm += (y - ap) * dfx;
-            // Couette shear and asperity friction along +y on the piston.
-            let dfy_v = -u * mu * (ff.phi_f + ff.phi_fs) / hr * w;
-            let dfy_c = -self.boundary_friction * sliding * pc;
-            couette_shear[i] = dfy_v;
-            out.friction_viscous_n += dfy_v;
-            out.friction_contact_n += dfy_c;
-            out.moment_nm += lever[i] * (dfy_v + dfy_c);
+            for j in 0..m {
+                let i = start + j;
+                let (dfx, dfy_v, dfy_c) = (dfx[j], couette_shear[i], dfy_c[j]);
+                out.lateral_n += dfx;
+                out.moment_nm += (y_m[i] - ap) * dfx;
+                out.friction_viscous_n += dfy_v;
+                out.friction_contact_n += dfy_c;
+                out.moment_nm += lever[i] * (dfy_v + dfy_c);
+            }
+            start = end;
         }
         out
     }
 }
+
+/// Gauss points per chunk of [`FilmSolver::evaluate_gauss_points`]'s passes.
+const GAUSS_CHUNK: usize = 32;
 
 /// Every kinematic input of a film call is finite (the time is checked by the
 /// mass-conserving film only, which uses it).
