@@ -134,29 +134,38 @@ impl GasForce {
         let base = Self::tabulate(params, opts, 0.0, 0.0);
         let step = base.angle_step_rad;
         let closed_range = (PI / step) as usize..((2.0 * PI + opts.evo_atdc_rad) / step) as usize;
-        let peak_of = |lambda: f64, soc: f64| -> (f64, f64) {
+        // The burned fraction over the closed range for one start of combustion, computed
+        // once per `soc` rather than once per λ of the inner bisection.
+        let mut burned = Vec::with_capacity(closed_range.len());
+        let peak_of = |lambda: f64, burned: &[f64]| -> (f64, f64) {
             let mut best = (f64::MIN, 0.0);
-            for i in closed_range.clone() {
+            for (i, &x_b) in closed_range.clone().zip(burned) {
                 let th = i as f64 * step;
-                let p = base.pressure_pa[i] * (1.0 + lambda * wiebe(opts, th, soc));
+                let p = base.pressure_pa[i] * (1.0 + lambda * x_b);
                 if p > best.0 {
                     best = (p, th);
                 }
             }
             best
         };
-        let fit_lambda = |soc: f64| -> (f64, f64) {
+        let mut fit_lambda = |soc: f64| -> (f64, f64) {
+            burned.clear();
+            burned.extend(
+                closed_range
+                    .clone()
+                    .map(|i| wiebe(opts, i as f64 * step, soc)),
+            );
             let (mut lo, mut hi) = (0.0, 50.0);
             for _ in 0..50 {
                 let mid = 0.5 * (lo + hi);
-                if peak_of(mid, soc).0 > opts.peak_pressure_pa {
+                if peak_of(mid, &burned).0 > opts.peak_pressure_pa {
                     hi = mid;
                 } else {
                     lo = mid;
                 }
             }
             let lambda = 0.5 * (lo + hi);
-            (lambda, peak_of(lambda, soc).1)
+            (lambda, peak_of(lambda, &burned).1)
         };
         let (mut lo, mut hi) = (2.0 * PI - 40f64.to_radians(), target);
         for _ in 0..30 {
