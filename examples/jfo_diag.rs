@@ -7,6 +7,8 @@
 //!
 //! LINEAR_GAS = 1 takes the gas force linear over each 0.5° step (the FMU with input
 //! derivatives) instead of held.
+//! With `JFO_DIAG_FAST=1` it runs the README's fast setting (6 × 10 elements per arc,
+//! tolerance 1e-4).
 use piston_lubrication::gas::GasForce;
 use piston_lubrication::model::{InputRates, Inputs, PistonModel};
 use piston_lubrication::params::Parameters;
@@ -22,11 +24,17 @@ fn main() -> Result<(), String> {
             .unwrap_or(d)
     };
     let cycles = arg(1, 2.0) as usize;
-    let p = Parameters {
+    let mut p = Parameters {
         cavitation_model: arg(3, 1.0),
         oil_supply_thickness: arg(2, 10e-3),
         ..Parameters::default()
     };
+    // JFO_DIAG_FAST=1: the README's fast setting (6 × 10 elements, tolerance 1e-4).
+    if std::env::var("JFO_DIAG_FAST").is_ok_and(|v| v == "1") {
+        p.mesh_circumferential = 6.0;
+        p.mesh_axial = 10.0;
+        p.tolerance = 1e-4;
+    }
     let linear = arg(4, 0.0) != 0.0;
     let gas = GasForce::reference(&p);
     let mut m = PistonModel::new(p.clone(), 0.0).map_err(|e| e.to_string())?;
