@@ -8,7 +8,10 @@
 //! 6) get their own instance, every other width the same body with a run-time width.
 //! Both do the same operations on every entry in the same order, so the factor and the
 //! solutions are bit for bit those of the run-time path (a test checks every width
-//! against it).
+//! against it). Each public kernel also has an AVX2 instance chosen at run time
+//! ([`super::cpu`]), again bit for bit the baseline one.
+
+use super::cpu::with_avx2_twin;
 
 /// Σ a_k b_k over `a` (and the same length of `b`), in four interleaved partial sums (a
 /// fixed order, so results are reproducible; the lanes break the add latency chain).
@@ -81,26 +84,28 @@ macro_rules! dispatch_width {
     };
 }
 
-/// Banded Cholesky LLᵀ of one block in place, right-looking (column by column: scale
-/// the column, then a symmetric rank-1 update of the w × w trailing triangle, done as
-/// contiguous row axpys, so there are no short dot-product chains). `l` holds the
-/// block's rows (stride w + 1, diagonal last; slot s of row r is column r − w + s,
-/// slots of columns before the block are zero). Rows `..from` must already hold the
-/// factor (they do not depend on the later rows); rows `from..` hold the matrix and
-/// are overwritten by the factor, bit for bit as in a full factorisation (the updates
-/// from columns `from − w..from` are replayed on them first, in the same order).
-/// `inv_diag` gets 1/L_rr; `col` is scratch of length ≥ w + 1. Rows flagged in
-/// `identity` have zero off-diagonals in the matrix, so their column of L is exactly
-/// zero and is skipped. `false` if a pivot is not positive.
-pub(super) fn band_cholesky(
-    l: &mut [f64],
-    inv_diag: &mut [f64],
-    width: usize,
-    from: usize,
-    col: &mut [f64],
-    identity: &[bool],
-) -> bool {
-    dispatch_width!(width, cholesky_w(l, inv_diag, width, from, col, identity))
+with_avx2_twin! {
+    /// Banded Cholesky LLᵀ of one block in place, right-looking (column by column: scale
+    /// the column, then a symmetric rank-1 update of the w × w trailing triangle, done as
+    /// contiguous row axpys, so there are no short dot-product chains). `l` holds the
+    /// block's rows (stride w + 1, diagonal last; slot s of row r is column r − w + s,
+    /// slots of columns before the block are zero). Rows `..from` must already hold the
+    /// factor (they do not depend on the later rows); rows `from..` hold the matrix and
+    /// are overwritten by the factor, bit for bit as in a full factorisation (the updates
+    /// from columns `from − w..from` are replayed on them first, in the same order).
+    /// `inv_diag` gets 1/L_rr; `col` is scratch of length ≥ w + 1. Rows flagged in
+    /// `identity` have zero off-diagonals in the matrix, so their column of L is exactly
+    /// zero and is skipped. `false` if a pivot is not positive.
+    pub(super) fn band_cholesky / band_cholesky_avx2(
+        l: &mut [f64],
+        inv_diag: &mut [f64],
+        width: usize,
+        from: usize,
+        col: &mut [f64],
+        identity: &[bool],
+    ) -> bool {
+        dispatch_width!(width, cholesky_w(l, inv_diag, width, from, col, identity))
+    }
 }
 
 /// [`band_cholesky`] with the same steps run at the run-time width only (the reference
@@ -243,9 +248,16 @@ fn trailing_row_fixed<const I: usize>(rows: &mut [f64], w: usize, col: &[f64]) {
     }
 }
 
-/// Solves L Lᵀ x = b in place for one block factor from [`band_cholesky`].
-pub(super) fn band_solve(l: &[f64], inv_diag: &[f64], width: usize, x: &mut [f64]) {
-    dispatch_width!(width, solve_w(l, inv_diag, width, x))
+with_avx2_twin! {
+    /// Solves L Lᵀ x = b in place for one block factor from [`band_cholesky`].
+    pub(super) fn band_solve / band_solve_avx2(
+        l: &[f64],
+        inv_diag: &[f64],
+        width: usize,
+        x: &mut [f64],
+    ) {
+        dispatch_width!(width, solve_w(l, inv_diag, width, x))
+    }
 }
 
 /// [`band_solve`] at the run-time width only.
@@ -288,10 +300,18 @@ fn solve_w<const W: usize>(l: &[f64], inv_diag: &[f64], width: usize, x: &mut [f
     }
 }
 
-/// λ = K p − b [m³/s] of one block, from the lower band of K and its mirror (the
-/// whole block at once; `ReynoldsSystem::flux_residual` is the same sum per node).
-pub(super) fn band_residual(k: &[f64], width: usize, p: &[f64], b: &[f64], out: &mut [f64]) {
-    dispatch_width!(width, residual_w(k, width, p, b, out))
+with_avx2_twin! {
+    /// λ = K p − b [m³/s] of one block, from the lower band of K and its mirror (the
+    /// whole block at once; `ReynoldsSystem::flux_residual` is the same sum per node).
+    pub(super) fn band_residual / band_residual_avx2(
+        k: &[f64],
+        width: usize,
+        p: &[f64],
+        b: &[f64],
+        out: &mut [f64],
+    ) {
+        dispatch_width!(width, residual_w(k, width, p, b, out))
+    }
 }
 
 /// [`band_residual`] at the run-time width only.
@@ -362,6 +382,8 @@ mod tests {
         (k, identity)
     }
 
+    /// The `_dyn` references are compiled for the baseline ISA only, so on a CPU with
+    /// AVX2 this also compares the AVX2 instances ([`super::super::cpu`]) with it.
     #[test]
     fn every_width_instance_is_bit_for_bit_the_run_time_path() {
         for w in 1..=50usize {

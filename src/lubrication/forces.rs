@@ -82,8 +82,39 @@ pub fn pressure_load(
     load
 }
 
-/// [`pressure_load`] of several fields in one pass over the elements.
+/// [`pressure_load`] of several fields in one pass over the elements (in the AVX2
+/// instance where the CPU has it, bit for bit the same; [`super::cpu`]).
 pub fn pressure_loads<const N: usize>(
+    system: &ReynoldsSystem,
+    weights: &PressureWeights,
+    shear_weight: &[f64],
+    friction_lever_m: &[f64],
+    fields: [&[f64]; N],
+) -> [PressureLoad; N] {
+    #[cfg(target_arch = "x86_64")]
+    if super::cpu::avx2() {
+        // SAFETY: the CPU has AVX2 (checked just above).
+        return unsafe {
+            pressure_loads_avx2(system, weights, shear_weight, friction_lever_m, fields)
+        };
+    }
+    pressure_loads_body(system, weights, shear_weight, friction_lever_m, fields)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn pressure_loads_avx2<const N: usize>(
+    system: &ReynoldsSystem,
+    weights: &PressureWeights,
+    shear_weight: &[f64],
+    friction_lever_m: &[f64],
+    fields: [&[f64]; N],
+) -> [PressureLoad; N] {
+    pressure_loads_body(system, weights, shear_weight, friction_lever_m, fields)
+}
+
+#[inline(always)]
+fn pressure_loads_body<const N: usize>(
     system: &ReynoldsSystem,
     weights: &PressureWeights,
     shear_weight: &[f64],

@@ -13,6 +13,8 @@
 //!   set, fixed pattern, one symbolic Cholesky per mesh, warm-started cavitation set).
 //! - `band`: the banded Cholesky kernels of `reynolds` (factor, solves, residual),
 //!   with instances for the common half-bandwidths.
+//! - `cpu`: the run-time choice of the hot kernels' AVX2 instances (bit for bit the
+//!   baseline ones).
 //! - `forces`: force balance on the skirt (signs derived in its module docs).
 //! - `solver`: `FilmSolver`, its rate Jacobian, pressure-map access and state bytes.
 //! - `jfo`: mass-conserving (Elrod–Adams p–θ) cavitation, 1-D finite-volume solver
@@ -30,6 +32,7 @@
 
 mod band;
 pub mod contact;
+mod cpu;
 pub mod ehd;
 pub mod film;
 pub mod flow_factors;

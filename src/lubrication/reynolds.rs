@@ -279,6 +279,15 @@ impl ReynoldsSystem {
         forward!(mut self, s => s.assemble(g))
     }
 
+    /// [`Self::assemble`] in its baseline instance (test of the AVX2 one).
+    #[cfg(test)]
+    pub(super) fn assemble_baseline(&mut self, g: &GaussInputs) {
+        match &mut self.backend {
+            Backend::Band(s) => s.assemble_baseline(g),
+            Backend::Sparse(s) => s.assemble(g),
+        }
+    }
+
     /// Solves the assembled system for squeeze rates (ė_t, ė_b) [m/s] with p ≥ 0, warm
     /// started from the current cavitation set; afterwards fills ∂p/∂ė_t, ∂p/∂ė_b for
     /// the final cavitation set.
@@ -590,8 +599,31 @@ impl BandSystem {
         &self.element_dofs[e]
     }
 
-    /// Assembles K (values only) and the three right-hand sides from Gauss-point inputs.
+    /// Assembles K (values only) and the three right-hand sides from Gauss-point inputs
+    /// (in the AVX2 instance where the CPU has it, bit for bit the same; [`super::cpu`]).
     pub fn assemble(&mut self, g: &GaussInputs) {
+        #[cfg(target_arch = "x86_64")]
+        if super::cpu::avx2() {
+            // SAFETY: the CPU has AVX2 (checked just above).
+            return unsafe { self.assemble_avx2(g) };
+        }
+        self.assemble_body(g)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn assemble_avx2(&mut self, g: &GaussInputs) {
+        self.assemble_body(g)
+    }
+
+    /// The baseline instance of [`Self::assemble`] (for the test of the AVX2 one).
+    #[cfg(test)]
+    pub(super) fn assemble_baseline(&mut self, g: &GaussInputs) {
+        self.assemble_body(g)
+    }
+
+    #[inline(always)]
+    fn assemble_body(&mut self, g: &GaussInputs) {
         self.k_band.fill(0.0);
         self.b0.fill(0.0);
         self.b_top.fill(0.0);

@@ -858,7 +858,78 @@ impl FilmSolver {
     /// [`Self::evaluate_gauss_points`] for a round bore (`LINER` false: the arithmetic of
     /// the round bore, untouched) or with the liner field just updated; `REYNOLDS` false
     /// skips the Reynolds system's inputs (the mass-conserving film's call).
+    /// Runs the AVX2 instance where the CPU has it (bit for bit the same; [`super::cpu`]).
     fn evaluate_film<const LINER: bool, const REYNOLDS: bool>(
+        &mut self,
+        k: &SkirtKinematics,
+        deflection: Option<(&[f64], &[f64])>,
+    ) -> PressureFreeLoad {
+        #[cfg(target_arch = "x86_64")]
+        if super::cpu::avx2() {
+            // SAFETY: the CPU has AVX2 (checked just above).
+            return unsafe { self.evaluate_film_avx2::<LINER, REYNOLDS>(k, deflection) };
+        }
+        self.evaluate_film_body::<LINER, REYNOLDS>(k, deflection)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn evaluate_film_avx2<const LINER: bool, const REYNOLDS: bool>(
+        &mut self,
+        k: &SkirtKinematics,
+        deflection: Option<(&[f64], &[f64])>,
+    ) -> PressureFreeLoad {
+        self.evaluate_film_body::<LINER, REYNOLDS>(k, deflection)
+    }
+
+    /// The bits of one film call's kernel outputs at `k` (round bore, rigid): the
+    /// Gauss-point pass (pressure-free load, Reynolds inputs, shear and contact
+    /// weights), then the pressure after assembly and solve; `baseline` runs the
+    /// baseline instances of the pass and the assembly instead of the dispatched ones
+    /// (test of the AVX2 instances).
+    #[cfg(test)]
+    pub(super) fn film_kernel_bits(&mut self, k: &SkirtKinematics, baseline: bool) -> Vec<u64> {
+        let load = if baseline {
+            self.evaluate_film_body::<false, true>(k, None)
+        } else {
+            self.evaluate_film::<false, true>(k, None)
+        };
+        let mut bits: Vec<u64> = [
+            load.lateral_n,
+            load.moment_nm,
+            load.friction_viscous_n,
+            load.friction_contact_n,
+        ]
+        .iter()
+        .map(|v| v.to_bits())
+        .collect();
+        let g = &self.inputs;
+        for field in [
+            &g.coefficient,
+            &g.source,
+            &g.flux,
+            &g.squeeze_top,
+            &g.squeeze_bottom,
+            &self.poiseuille_weight,
+            &self.contact_load,
+            &self.couette_shear,
+        ] {
+            bits.extend(field.iter().map(|v| v.to_bits()));
+        }
+        if baseline {
+            self.system.assemble_baseline(&self.inputs);
+        } else {
+            self.system.assemble(&self.inputs);
+        }
+        self.system
+            .solve_pressure(k.de_top_m_s, k.de_bottom_m_s)
+            .expect("the test state solves");
+        bits.extend(self.system.pressure().iter().map(|v| v.to_bits()));
+        bits
+    }
+
+    #[inline(always)]
+    fn evaluate_film_body<const LINER: bool, const REYNOLDS: bool>(
         &mut self,
         k: &SkirtKinematics,
         deflection: Option<(&[f64], &[f64])>,

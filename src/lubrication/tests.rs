@@ -174,6 +174,27 @@ fn cavitating_case() -> SkirtKinematics {
     kin(20e-6, -10e-6, 0.01, 0.01, 10.0)
 }
 
+/// The AVX2 instances of the Gauss-point pass and the assembly (super::cpu) give the
+/// baseline instances' numbers bit for bit, at a cavitating and a contact state. On a
+/// CPU without AVX2 both calls run the baseline and the test only checks repeatability.
+#[test]
+fn avx2_film_kernels_are_bit_for_bit_the_baseline() {
+    for k in [cavitating_case(), kin(49.5e-6, 45e-6, -0.02, 0.03, -12.0)] {
+        let mut s = solver();
+        let dispatched = s.film_kernel_bits(&k, false);
+        let mut s = solver();
+        let baseline = s.film_kernel_bits(&k, true);
+        assert_eq!(dispatched.len(), baseline.len());
+        let differ = dispatched
+            .iter()
+            .zip(&baseline)
+            .filter(|(a, b)| a != b)
+            .count();
+        assert_eq!(differ, 0, "{differ} of {} values differ", baseline.len());
+    }
+    println!("AVX2 on this CPU: {}", super::cpu::avx2());
+}
+
 #[test]
 fn concentric_skirt_without_motion_carries_no_load() {
     let mut s = solver();
