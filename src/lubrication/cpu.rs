@@ -28,21 +28,23 @@ pub(super) fn avx2() -> bool {
 /// Defines the free function `$name` twice over one body: the AVX2 instance `$avx`
 /// (x86-64 only) and the baseline one; `$name` runs the first when [`avx2`]. The body
 /// should call only `#[inline(always)]` code, which then compiles into each instance.
+/// Const generic parameters are allowed (`fn f / f_avx2<const N: usize>(…)`).
 macro_rules! with_avx2_twin {
     ($(#[$meta:meta])* $vis:vis fn $name:ident / $avx:ident
+        $(<$(const $g:ident : $gt:ty),*>)?
         ($($arg:ident : $ty:ty),* $(,)?) $(-> $ret:ty)? $body:block) => {
         $(#[$meta])*
-        $vis fn $name($($arg: $ty),*) $(-> $ret)? {
+        $vis fn $name$(<$(const $g: $gt),*>)?($($arg: $ty),*) $(-> $ret)? {
             #[cfg(target_arch = "x86_64")]
             if $crate::lubrication::cpu::avx2() {
                 // SAFETY: the CPU has AVX2 (checked just above).
-                return unsafe { $avx($($arg),*) };
+                return unsafe { $avx$(::<$($g),*>)?($($arg),*) };
             }
             $body
         }
         #[cfg(target_arch = "x86_64")]
         #[target_feature(enable = "avx2")]
-        unsafe fn $avx($($arg: $ty),*) $(-> $ret)? $body
+        unsafe fn $avx$(<$(const $g: $gt),*>)?($($arg: $ty),*) $(-> $ret)? $body
     };
 }
 pub(super) use with_avx2_twin;

@@ -14,6 +14,7 @@
 //! - Friction moment: the axial force acts at x_rel = R cos α − C_p from the pin, so
 //!   dM = (R cos α − C_p) dF_y.
 
+use super::cpu::with_avx2_twin;
 use super::mesh::{Mesh, NO_DOF};
 use super::reynolds::ReynoldsSystem;
 
@@ -82,74 +83,47 @@ pub fn pressure_load(
     load
 }
 
-/// [`pressure_load`] of several fields in one pass over the elements (in the AVX2
-/// instance where the CPU has it, bit for bit the same; [`super::cpu`]).
-pub fn pressure_loads<const N: usize>(
-    system: &ReynoldsSystem,
-    weights: &PressureWeights,
-    shear_weight: &[f64],
-    friction_lever_m: &[f64],
-    fields: [&[f64]; N],
-) -> [PressureLoad; N] {
-    #[cfg(target_arch = "x86_64")]
-    if super::cpu::avx2() {
-        // SAFETY: the CPU has AVX2 (checked just above).
-        return unsafe {
-            pressure_loads_avx2(system, weights, shear_weight, friction_lever_m, fields)
-        };
-    }
-    pressure_loads_body(system, weights, shear_weight, friction_lever_m, fields)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn pressure_loads_avx2<const N: usize>(
-    system: &ReynoldsSystem,
-    weights: &PressureWeights,
-    shear_weight: &[f64],
-    friction_lever_m: &[f64],
-    fields: [&[f64]; N],
-) -> [PressureLoad; N] {
-    pressure_loads_body(system, weights, shear_weight, friction_lever_m, fields)
-}
-
-#[inline(always)]
-fn pressure_loads_body<const N: usize>(
-    system: &ReynoldsSystem,
-    weights: &PressureWeights,
-    shear_weight: &[f64],
-    friction_lever_m: &[f64],
-    fields: [&[f64]; N],
-) -> [PressureLoad; N] {
-    let mut out = [PressureLoad::default(); N];
-    for (load, p) in out.iter_mut().zip(fields.iter()) {
-        for (i, &pi) in p.iter().enumerate() {
-            load.lateral_n += weights.lateral_m2[i] * pi;
-            load.moment_nm += weights.moment_m3[i] * pi;
+with_avx2_twin! {
+    /// [`pressure_load`] of several fields in one pass over the elements (in the AVX2
+    /// instance where the CPU has it, bit for bit the same; [`super::cpu`]).
+    pub fn pressure_loads / pressure_loads_avx2<const N: usize>(
+        system: &ReynoldsSystem,
+        weights: &PressureWeights,
+        shear_weight: &[f64],
+        friction_lever_m: &[f64],
+        fields: [&[f64]; N],
+    ) -> [PressureLoad; N] {
+        let mut out = [PressureLoad::default(); N];
+        for (load, p) in out.iter_mut().zip(fields.iter()) {
+            for (i, &pi) in p.iter().enumerate() {
+                load.lateral_n += weights.lateral_m2[i] * pi;
+                load.moment_nm += weights.moment_m3[i] * pi;
+            }
         }
-    }
-    let n_el = shear_weight.len() / 4;
-    for e in 0..n_el {
-        let t = system.tables(system.element_patch(e));
-        let dofs = system.element_dofs(e);
-        let mut pe = [[0.0; 4]; N];
-        for a in 0..4 {
-            if dofs[a] != NO_DOF {
+        let n_el = shear_weight.len() / 4;
+        for e in 0..n_el {
+            let t = system.tables(system.element_patch(e));
+            let dofs = system.element_dofs(e);
+            let mut pe = [[0.0; 4]; N];
+            for a in 0..4 {
+                if dofs[a] != NO_DOF {
+                    for f in 0..N {
+                        pe[f][a] = fields[f][dofs[a] as usize];
+                    }
+                }
+            }
+            for q in 0..4 {
+                let gi = 4 * e + q;
+                let d = &t.dn_dy[q];
                 for f in 0..N {
-                    pe[f][a] = fields[f][dofs[a] as usize];
+                    let dpdy =
+                        d[0] * pe[f][0] + d[1] * pe[f][1] + d[2] * pe[f][2] + d[3] * pe[f][3];
+                    let df = shear_weight[gi] * dpdy;
+                    out[f].friction_n += df;
+                    out[f].moment_nm += friction_lever_m[gi] * df;
                 }
             }
         }
-        for q in 0..4 {
-            let gi = 4 * e + q;
-            let d = &t.dn_dy[q];
-            for f in 0..N {
-                let dpdy = d[0] * pe[f][0] + d[1] * pe[f][1] + d[2] * pe[f][2] + d[3] * pe[f][3];
-                let df = shear_weight[gi] * dpdy;
-                out[f].friction_n += df;
-                out[f].moment_nm += friction_lever_m[gi] * df;
-            }
-        }
+        out
     }
-    out
 }
