@@ -12,8 +12,10 @@
 //! The check is std's CPU-feature cache (set once per process from `cpuid`, read with
 //! one atomic load), not state of this crate.
 
-/// Whether this CPU runs the AVX2 instances of the film kernels.
+/// Whether this CPU runs the AVX2 instances of the film kernels (always false off
+/// x86-64, where only tests ask).
 #[inline(always)]
+#[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
 pub(super) fn avx2() -> bool {
     #[cfg(target_arch = "x86_64")]
     {
