@@ -43,6 +43,24 @@ pub(super) fn dot(a: &[f64], b: &[f64]) -> f64 {
     (acc[0] + acc[1]) + (acc[2] + acc[3])
 }
 
+/// max |v_i| (0 for an empty slice; NaN entries are ignored, as by `f64::max`), in four
+/// interleaved lanes: the same value as one running maximum, without its chain of
+/// dependent comparisons.
+#[inline]
+pub(super) fn max_abs(v: &[f64]) -> f64 {
+    let mut acc = [0.0f64; 4];
+    let mut quads = v.chunks_exact(4);
+    for q in &mut quads {
+        for (a, &x) in acc.iter_mut().zip(q) {
+            *a = a.max(x.abs());
+        }
+    }
+    for (a, &x) in acc.iter_mut().zip(quads.remainder()) {
+        *a = a.max(x.abs());
+    }
+    acc[0].max(acc[1]).max(acc[2].max(acc[3]))
+}
+
 /// A half-bandwidth: `W` if nonzero (compile-time), else the run-time `w`.
 #[derive(Clone, Copy)]
 struct Width<const W: usize>(usize);
@@ -85,15 +103,18 @@ macro_rules! dispatch_width {
 }
 
 with_avx2_twin! {
-    /// Banded Cholesky LLᵀ of one block in place, right-looking (column by column: scale
-    /// the column, then a symmetric rank-1 update of the w × w trailing triangle, done as
-    /// contiguous row axpys, so there are no short dot-product chains). `l` holds the
+    /// Banded LDLᵀ factorisation of one block in place (L unit lower triangular; the
+    /// square-root-free Cholesky), right-looking (column by column: scale the column by
+    /// 1/D_cc, then a symmetric rank-1 update of the w × w trailing triangle, done as
+    /// contiguous row axpys, so there are no short dot-product chains). Without the
+    /// square root the chain from one pivot to the next is a division, two multiplies
+    /// and a subtraction. On return the diagonal slots hold D and the others L. `l` holds the
     /// block's rows (stride w + 1, diagonal last; slot s of row r is column r − w + s,
     /// slots of columns before the block are zero). Rows `..from` must already hold the
     /// factor (they do not depend on the later rows); rows `from..` hold the matrix and
     /// are overwritten by the factor, bit for bit as in a full factorisation (the updates
     /// from columns `from − w..from` are replayed on them first, in the same order).
-    /// `inv_diag` gets 1/L_rr; `col` is scratch of length ≥ w + 1. Rows flagged in
+    /// `inv_diag` gets 1/D_rr; `col` is scratch of length ≥ w + 1. Rows flagged in
     /// `identity` have zero off-diagonals in the matrix, so their column of L is exactly
     /// zero and is skipped. `false` if a pivot is not positive.
     pub(super) fn band_cholesky / band_cholesky_avx2(
@@ -136,72 +157,88 @@ fn cholesky_w<const W: usize>(
     let len = inv_diag.len();
     let col = &mut col[..stride];
     let identity = &identity[..len];
+    // The next column's pivot when a full column step has just computed it: the value it
+    // stored, kept in a register, so the chain from pivot to pivot has no store and
+    // reload in it.
+    let mut carried: Option<f64> = None;
     for c in from.saturating_sub(w)..len {
         let m = w.min(len - 1 - c);
         // First row below c that is (re)computed here.
         let first = if c < from { from - c } else { 1 };
-        if c >= from {
-            let d = l[c * stride + w];
+        // The pivot D_cc stays in the diagonal slot.
+        let d = carried.take().unwrap_or_else(|| l[c * stride + w]);
+        let inv = if c >= from {
             if !(d.is_finite() && d > 0.0) {
                 return false;
             }
-            let d = d.sqrt();
-            l[c * stride + w] = d;
-            inv_diag[c] = 1.0 / d;
-        }
+            let inv = 1.0 / d;
+            inv_diag[c] = inv;
+            inv
+        } else {
+            inv_diag[c]
+        };
         if identity[c] {
             // Identity-coupled (cavitated) row: its column of L is zero.
             continue;
         }
-        let inv = inv_diag[c];
-        if m == w && first == 1 {
+        if m == w && first == 1 && w > 0 {
             // A full column, all of it recomputed: fixed trip counts.
-            full_column(&mut l[c * stride..(c + w + 1) * stride], w, inv, col);
+            carried = Some(full_column(
+                &mut l[c * stride..(c + w + 1) * stride],
+                w,
+                inv,
+                d,
+                col,
+            ));
             continue;
         }
-        // Column c below the diagonal: L(c + j, c) at row c + j, slot w − j.
+        // Column c below the diagonal: L(c + j, c) at row c + j, slot w − j; `col` gets
+        // L(c + j, c) D_cc (recomputed from L for the rows already factorised, so a
+        // refactorisation replays the same numbers).
         for j in 1..first.min(m + 1) {
-            col[j] = l[(c + j) * stride + w - j];
+            col[j] = l[(c + j) * stride + w - j] * d;
         }
         for j in first..=m {
             let k = (c + j) * stride + w - j;
             let v = l[k] * inv;
             l[k] = v;
-            col[j] = v;
+            col[j] = v * d;
         }
-        // Row c + i, columns c + 1..=c + i (slots w − i + 1..=w) −= L(c+i, c) L(c+j, c).
+        // Row c + i, columns c + 1..=c + i (slots w − i + 1..=w) −= L(c+i, c) D L(c+j, c).
         for i in first..=m {
-            let f = col[i];
-            if f == 0.0 {
-                continue;
-            }
-            let r0 = (c + i) * stride + w + 1 - i;
-            for (x, &y) in l[r0..r0 + i].iter_mut().zip(&col[1..=i]) {
-                *x -= f * y;
-            }
+            trailing_row(&mut l[c * stride..], w, i, col);
         }
     }
     true
 }
 
 /// One full column step of [`cholesky_w`]: `rows` are rows c..=c + w of the band
-/// (c's own row first), the pivot already taken (`inv` = 1/L_cc).
+/// (c's own row first, w ≥ 1), the pivot already taken (`d` = D_cc, `inv` = 1/D_cc).
+/// Returns the next pivot, D_{c+1,c+1} (also stored).
 #[inline(always)]
-fn full_column(rows: &mut [f64], w: usize, inv: f64, col: &mut [f64]) {
+fn full_column(rows: &mut [f64], w: usize, inv: f64, d: f64, col: &mut [f64]) -> f64 {
     let stride = w + 1;
     let rows = &mut rows[..(w + 1) * stride];
     let col = &mut col[..w + 1];
-    for j in 1..=w {
+    // Row c + 1 first, in registers: its one updated entry is the next pivot (the same
+    // operations as `trailing_row` on it).
+    let v1 = rows[stride + w - 1] * inv;
+    let u1 = v1 * d;
+    let pivot = rows[stride + w] - v1 * u1;
+    rows[stride + w - 1] = v1;
+    rows[stride + w] = pivot;
+    col[1] = u1;
+    for j in 2..w + 1 {
         let k = j * stride + w - j;
         let v = rows[k] * inv;
         rows[k] = v;
-        col[j] = v;
+        col[j] = v * d;
     }
     if w > MAX_UNROLLED {
-        for i in 1..=w {
+        for i in 2..=w {
             trailing_row(rows, w, i, col);
         }
-        return;
+        return pivot;
     }
     // Row c + i updates i entries: one instance per i, so each has a fixed trip count.
     macro_rules! rows_up_to {
@@ -213,22 +250,21 @@ fn full_column(rows: &mut [f64], w: usize, inv: f64, col: &mut [f64]) {
             )*
         };
     }
-    rows_up_to!(1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16 17 18 19 20 21 22 23 24
+    rows_up_to!(2 3 4 5 6 7 8 9 10 11 12 13 14 15 16 17 18 19 20 21 22 23 24
         25 26 27 28 29 30 31 32 33 34 35 36 37 38 39 40 41 42 43 44 45 46 47 48);
+    pivot
 }
 
 /// Widths up to which [`full_column`] updates each trailing row with a fixed length.
 const MAX_UNROLLED: usize = 48;
 
-/// Row c + i of the trailing triangle −= L(c+i, c) L(c+1..=c+i, c) (slots w − i + 1..=w).
+/// Row c + i of the trailing triangle −= L(c+i, c) · (D L)(c+1..=c+i, c) (slots
+/// w − i + 1..=w); `rows` starts at row c, `col[j]` = (D L)(c+j, c).
 #[inline(always)]
 fn trailing_row(rows: &mut [f64], w: usize, i: usize, col: &[f64]) {
-    let f = col[i];
-    if f == 0.0 {
-        return;
-    }
-    let r0 = i * (w + 1) + w + 1 - i;
-    for (x, &y) in rows[r0..r0 + i].iter_mut().zip(&col[1..=i]) {
+    let r0 = i * (w + 1) + w - i;
+    let f = rows[r0];
+    for (x, &y) in rows[r0 + 1..r0 + 1 + i].iter_mut().zip(&col[1..=i]) {
         *x -= f * y;
     }
 }
@@ -236,12 +272,11 @@ fn trailing_row(rows: &mut [f64], w: usize, i: usize, col: &[f64]) {
 /// [`trailing_row`] for a row length `I` known at compile time.
 #[inline(always)]
 fn trailing_row_fixed<const I: usize>(rows: &mut [f64], w: usize, col: &[f64]) {
-    let f = col[I];
-    if f == 0.0 {
-        return;
-    }
-    let r0 = I * (w + 1) + w + 1 - I;
-    let x = &mut rows[r0..r0 + I];
+    let r0 = I * (w + 1) + w - I;
+    // No test for f = 0 (a cavitated row): subtracting zeros is cheaper than a branch
+    // the cavitation boundary makes unpredictable.
+    let f = rows[r0];
+    let x = &mut rows[r0 + 1..r0 + 1 + I];
     let y = &col[1..=I];
     for j in 0..I {
         x[j] -= f * y[j];
@@ -249,7 +284,7 @@ fn trailing_row_fixed<const I: usize>(rows: &mut [f64], w: usize, col: &[f64]) {
 }
 
 with_avx2_twin! {
-    /// Solves L Lᵀ x = b in place for one block factor from [`band_cholesky`].
+    /// Solves L D Lᵀ x = b in place for one block factor from [`band_cholesky`] (w ≥ 1).
     pub(super) fn band_solve / band_solve_avx2(
         l: &[f64],
         inv_diag: &[f64],
@@ -272,31 +307,46 @@ fn solve_w<const W: usize>(l: &[f64], inv_diag: &[f64], width: usize, x: &mut [f
     let stride = w + 1;
     let len = inv_diag.len();
     let x = &mut x[..len];
-    // Forward: L y = b (row r pairs slots w − m.. with x[r − m..r]).
-    for r in 0..len {
+    // Forward: L y = b with the unit lower triangle (row r pairs slots w − m.. with
+    // x[r − m..r]). The term of y_{r−1} comes last, so the chain from one row to the
+    // next is one multiply and one subtraction (the rest of the row's sum does not wait
+    // for y_{r−1}).
+    if len == 0 {
+        return;
+    }
+    let mut prev = x[0];
+    for r in 1..len {
         let row = &l[r * stride..r * stride + w];
         let s = if r >= w {
-            dot(&row[..w], &x[r - w..r])
+            dot(&row[..w - 1], &x[r - w..r - 1])
         } else {
-            dot(&row[w - r..], &x[..r])
+            dot(&row[w - r..w - 1], &x[..r - 1])
         };
-        x[r] = (x[r] - s) * inv_diag[r];
+        prev = (x[r] - s) - row[w - 1] * prev;
+        x[r] = prev;
     }
-    // Backward: Lᵀ x = y, column by column (row r of L is column r of Lᵀ).
-    for r in (0..len).rev() {
+    // z = D⁻¹ y, then backward: Lᵀ x = z, column by column (row r of L is column r of
+    // Lᵀ); x_{r−1} is final once row r has been subtracted, so it is updated first and
+    // kept in a register (the chain from row to row: one multiply, one subtraction).
+    for (v, &inv) in x.iter_mut().zip(&inv_diag[..len]) {
+        *v *= inv;
+    }
+    let mut xr = x[len - 1];
+    for r in (1..len).rev() {
         let row = &l[r * stride..r * stride + w];
         let m = w.min(r);
-        let xr = x[r] * inv_diag[r];
-        x[r] = xr;
+        let next = x[r - 1] - row[w - 1] * xr;
         if m == w {
-            for (y, a) in x[r - w..r].iter_mut().zip(&row[..w]) {
+            for (y, a) in x[r - w..r - 1].iter_mut().zip(&row[..w - 1]) {
                 *y -= a * xr;
             }
         } else {
-            for (y, a) in x[r - m..r].iter_mut().zip(&row[w - m..]) {
+            for (y, a) in x[r - m..r - 1].iter_mut().zip(&row[w - m..w - 1]) {
                 *y -= a * xr;
             }
         }
+        x[r - 1] = next;
+        xr = next;
     }
 }
 

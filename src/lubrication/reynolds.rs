@@ -21,8 +21,8 @@
 //! in a fixed natural order with the shorter grid direction running fastest, so each
 //! patch's matrix is a band of half-bandwidth w = min(n_x, n_y) (interior nodes across
 //! the shorter direction + 1; 12 on the default 12 × 20 arc) and patches are decoupled
-//! blocks. Each block is factorised by a right-looking banded Cholesky LLᵀ (dense band
-//! stored by rows, ≈ n w²/2 multiply-adds) in preallocated buffers: no ordering, no symbolic
+//! blocks. Each block is factorised by a right-looking banded LDLᵀ (the square-root-free
+//! Cholesky; dense band stored by rows, ≈ n w²/2 multiply-adds) in preallocated buffers: no ordering, no symbolic
 //! phase, no sorting and no allocation per solve. An active-set pass refactorises only
 //! the blocks whose cavitation set changed, from the first changed row on (rows above
 //! it do not depend on it), which gives the same factor bit for bit as a full one.
@@ -33,7 +33,8 @@
 
 use std::sync::Arc;
 
-use super::band::{band_cholesky, band_residual, band_solve};
+use super::band::{band_cholesky, band_residual, band_solve, max_abs};
+use super::cpu::with_avx2_twin;
 use super::mesh::{gauss_points, shape, shape_derivatives, Mesh, NO_DOF};
 use super::reynolds_sparse::SparseSystem;
 use crate::skirt::SkirtError;
@@ -170,7 +171,7 @@ pub const BAND_WIDTH_LIMIT: usize = 64;
 pub enum LinearBackend {
     /// Banded if the widest patch band is at most [`BAND_WIDTH_LIMIT`], else sparse.
     Auto,
-    /// Banded Cholesky per patch in a natural ordering.
+    /// Banded LDLᵀ (Cholesky) per patch in a natural ordering.
     Band,
     /// faer's sparse Cholesky with an AMD ordering.
     Sparse,
@@ -363,7 +364,7 @@ impl ReynoldsSystem {
     }
 }
 
-/// The banded backend: band layout, element scatter positions, workspaces and the
+/// The banded backend: band layout, the assembly's gather lists, workspaces and the
 /// warm-start cavitation set.
 #[derive(Debug, Clone)]
 struct BandSystem {
@@ -373,22 +374,29 @@ struct BandSystem {
     unknown_block: Arc<[u32]>,
     mesh_to_internal: Arc<[u32]>,
     element_dofs: Arc<[[u32; 4]]>,
-    /// Band storage index of the element's local pair k = a (a + 1)/2 + b (b ≤ a),
-    /// i.e. of the lower of K's entries (r_a, r_b), (r_b, r_a); on edges the spare slot
-    /// after the band (`k_band`'s last entry, never read), so the scatter has no branch.
-    element_pos: Arc<[[u32; 10]]>,
-    /// `element_dofs` with edge nodes sent to the spare right-hand-side entry n.
-    element_rows: Arc<[[u32; 4]]>,
     element_patch: Arc<[u32]>,
     tables: Arc<[PatchTables]>,
-    /// Assembled K, lower band (unmodified by cavitation), and one spare slot.
+    /// The band entries of K that elements reach, and for each the element entries
+    /// summed into it ([`Gather`]; index 10 e + k of element e's local pair k =
+    /// a (a + 1)/2 + b, b ≤ a).
+    k_gather: Gather,
+    /// The same for the right-hand sides: unknown r and index 4 e + a of element e's
+    /// node a.
+    rhs_gather: Gather,
+    /// Element matrices (10 per element, then one zero, the padding's source).
+    k_element: Vec<f64>,
+    /// Element right-hand sides b0, b_top, b_bottom (and a zero lane) of each element
+    /// node (4 per element, then one zero).
+    rhs_element: Vec<[f64; 4]>,
+    /// Assembled K, lower band (unmodified by cavitation); entries no element reaches
+    /// stay zero.
     k_band: Vec<f64>,
     /// Cholesky factor of the cavitation-modified K, same layout.
     l_band: Vec<f64>,
     inv_diag: Vec<f64>,
     /// Scratch column of the factorisation (largest w + 1).
     column: Vec<f64>,
-    /// The three assembled right-hand sides, n entries and one spare (edge nodes).
+    /// The three assembled right-hand sides, n entries.
     b0: Vec<f64>,
     b_top: Vec<f64>,
     b_bottom: Vec<f64>,
@@ -399,6 +407,170 @@ struct BandSystem {
     lambda: Vec<f64>,
     cavitated: Vec<bool>,
     next: Vec<bool>,
+}
+
+with_avx2_twin! {
+    /// Rows `r0..` of the cavitation-modified K into `l` (band rows, stride w + 1): the
+    /// rows and columns of cavitated unknowns become identity coupling (the diagonal
+    /// kept, the off-diagonals +0.0).
+    fn masked_rows / masked_rows_avx2(k: &[f64], l: &mut [f64], w: usize, r0: usize, cav: &[bool]) {
+        let stride = w + 1;
+        // Cavitated unknowns among the columns r − w..r of row r (a sliding count).
+        let mut window = cav[r0.saturating_sub(w)..r0.min(cav.len())]
+            .iter()
+            .filter(|&&c| c)
+            .count();
+        for r in r0..cav.len() {
+            let (src, dst) = (&k[r * stride..][..stride], &mut l[r * stride..][..stride]);
+            let lo = r.saturating_sub(w);
+            let s0 = w + lo - r;
+            if cav[r] {
+                dst.fill(0.0);
+                dst[w] = src[w];
+            } else if window == 0 {
+                dst[..s0].fill(0.0);
+                dst[s0..].copy_from_slice(&src[s0..]);
+            } else {
+                dst[..s0].fill(0.0);
+                // Columns of cavitated nodes become +0.0: a bit mask, no branch.
+                for ((d, &v), &cc) in dst[s0..w].iter_mut().zip(&src[s0..w]).zip(&cav[lo..r]) {
+                    *d = f64::from_bits(v.to_bits() & (cc as u64).wrapping_sub(1));
+                }
+                dst[w] = src[w];
+            }
+            window += usize::from(cav[r]);
+            if r >= w {
+                window -= usize::from(cav[r - w]);
+            }
+        }
+    }
+}
+
+/// A value [`Gather`] sums: one f64, or four lanes added lane by lane.
+trait Summand: Copy {
+    const ZERO: Self;
+    fn add(self, other: Self) -> Self;
+}
+
+impl Summand for f64 {
+    const ZERO: Self = 0.0;
+    #[inline(always)]
+    fn add(self, other: Self) -> Self {
+        self + other
+    }
+}
+
+impl Summand for [f64; 4] {
+    const ZERO: Self = [0.0; 4];
+    #[inline(always)]
+    fn add(self, other: Self) -> Self {
+        std::array::from_fn(|l| self[l] + other[l])
+    }
+}
+
+/// For each of a list of targets, the sources summed into it, in a fixed order, padded
+/// with the index of a zero to a common count (`stride`; 4 on a tensor grid, where a node
+/// is in at most four elements), so the sums have fixed trip counts. Assembly by gather
+/// instead of by scatter: no element's additions wait for the previous element's
+/// stores, and each target is written once. The sources are listed in element order,
+/// so each sum is the one the scatter formed, bit for bit.
+#[derive(Debug, Clone)]
+struct Gather {
+    targets: Arc<[u32]>,
+    sources: Arc<[u32]>,
+    stride: usize,
+    /// 1 + the largest target and source (the lengths the sums need).
+    target_len: usize,
+    source_len: usize,
+}
+
+impl Gather {
+    /// From (target, source) pairs in the order of summation; `zero` is the padding
+    /// source.
+    fn new(pairs: &[(u32, u32)], zero: u32) -> Self {
+        let mut lists: std::collections::BTreeMap<u32, Vec<u32>> = Default::default();
+        for &(t, src) in pairs {
+            lists.entry(t).or_default().push(src);
+        }
+        let stride = lists.values().map(Vec::len).max().unwrap_or(0);
+        let mut sources = Vec::with_capacity(lists.len() * stride);
+        for list in lists.values() {
+            sources.extend_from_slice(list);
+            sources.extend(std::iter::repeat_n(zero, stride - list.len()));
+        }
+        let len = |v: &[u32]| v.iter().max().map_or(0, |&m| m as usize + 1);
+        let targets: Arc<[u32]> = lists.keys().copied().collect();
+        Self {
+            target_len: len(&targets),
+            source_len: len(&sources),
+            targets,
+            sources: sources.into(),
+            stride,
+        }
+    }
+
+    /// out[t] = 0 + Σ values[s] over each target's sources, in order.
+    #[inline(always)]
+    fn sum_into(&self, values: &[f64], out: &mut [f64]) {
+        self.sum_lanes::<1, _>(values, [out], |v| [v]);
+    }
+
+    /// The same for three fields at once, lanes 0–2 of `values` (one index, one
+    /// four-wide load and addition per source).
+    #[inline(always)]
+    fn sum_lanes_into(&self, values: &[[f64; 4]], out: [&mut [f64]; 3]) {
+        self.sum_lanes::<3, _>(values, out, |v| [v[0], v[1], v[2]]);
+    }
+
+    #[inline(always)]
+    fn sum_lanes<const F: usize, T: Summand>(
+        &self,
+        values: &[T],
+        out: [&mut [f64]; F],
+        split: impl Fn(T) -> [f64; F],
+    ) {
+        let fits =
+            values.len() >= self.source_len && out.iter().all(|o| o.len() >= self.target_len);
+        match (self.stride, fits) {
+            (4, true) => self.sum_fixed::<4, F, T>(values, out, split),
+            _ => self.sum_fixed::<0, F, T>(values, out, split),
+        }
+    }
+
+    /// `S` = 4: the stride known at compile time and, `values` and `out` checked long
+    /// enough against the largest source and target (by the caller), no bounds checks.
+    #[inline(always)]
+    fn sum_fixed<const S: usize, const F: usize, T: Summand>(
+        &self,
+        values: &[T],
+        mut out: [&mut [f64]; F],
+        split: impl Fn(T) -> [f64; F],
+    ) {
+        let stride = if S == 0 { self.stride } else { S };
+        if stride == 0 {
+            return;
+        }
+        for (&t, src) in self.targets.iter().zip(self.sources.chunks_exact(stride)) {
+            let mut sum = T::ZERO;
+            for &j in &src[..stride] {
+                sum = sum.add(if S == 0 {
+                    values[j as usize]
+                } else {
+                    // SAFETY: S ≠ 0 only when values.len() ≥ source_len, 1 + the largest
+                    // source (`sum_lanes`).
+                    unsafe { *values.get_unchecked(j as usize) }
+                });
+            }
+            for (o, v) in out.iter_mut().zip(split(sum)) {
+                if S == 0 {
+                    o[t as usize] = v;
+                } else {
+                    // SAFETY: as above, o.len() ≥ target_len, 1 + the largest target.
+                    unsafe { *o.get_unchecked_mut(t as usize) = v };
+                }
+            }
+        }
+    }
 }
 
 pub(super) fn solve_error(what: impl std::fmt::Display) -> SkirtError {
@@ -415,11 +587,12 @@ pub(super) fn squeeze_rhs(
     de_top: f64,
     de_bottom: f64,
 ) -> Result<f64, SkirtError> {
-    let mut b_scale = 0.0f64;
-    for i in 0..b.len() {
+    let n = b.len();
+    let (b0, b_top, b_bottom) = (&b0[..n], &b_top[..n], &b_bottom[..n]);
+    for i in 0..n {
         b[i] = b0[i] + de_top * b_top[i] + de_bottom * b_bottom[i];
-        b_scale = b_scale.max(b[i].abs());
     }
+    let b_scale = max_abs(b);
     if !b_scale.is_finite() {
         return Err(SkirtError::NonFiniteResult);
     }
@@ -428,7 +601,7 @@ pub(super) fn squeeze_rhs(
 
 /// The tolerance on negative pressure, 1e-11 max |p| (an error if p is not finite).
 pub(super) fn pressure_tolerance(p: &[f64]) -> Result<f64, SkirtError> {
-    let p_scale = p.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let p_scale = max_abs(p);
     if !p_scale.is_finite() {
         return Err(SkirtError::NonFiniteResult);
     }
@@ -513,17 +686,19 @@ impl BandSystem {
         if start != n || mesh_to_internal.contains(&NO_DOF) {
             return Err(solve_error("mesh unknowns do not match its patches"));
         }
-        let mut element_dofs = Vec::with_capacity(mesh.elements.len());
-        let mut element_pos = Vec::with_capacity(mesh.elements.len());
-        let mut element_rows = Vec::with_capacity(mesh.elements.len());
-        let mut element_patch = Vec::with_capacity(mesh.elements.len());
-        for el in &mesh.elements {
+        let ne = mesh.elements.len();
+        let mut element_dofs = Vec::with_capacity(ne);
+        let mut element_patch = Vec::with_capacity(ne);
+        let (mut k_pairs, mut rhs_pairs) = (Vec::new(), Vec::new());
+        for (e, el) in mesh.elements.iter().enumerate() {
             let dofs = el.nodes.map(|nd| match mesh.node_dof[nd as usize] {
                 NO_DOF => NO_DOF,
                 d => mesh_to_internal[d as usize],
             });
-            let mut pos = [base as u32; 10];
             for a in 0..4 {
+                if dofs[a] != NO_DOF {
+                    rhs_pairs.push((dofs[a], (4 * e + a) as u32));
+                }
                 for b in 0..=a {
                     let (ra, rb) = (dofs[a], dofs[b]);
                     if ra == NO_DOF || rb == NO_DOF {
@@ -534,14 +709,15 @@ impl BandSystem {
                     if unknown_block[rb] != unknown_block[ra] || ra - rb > blk.width {
                         return Err(solve_error("element couples unknowns outside the band"));
                     }
-                    pos[a * (a + 1) / 2 + b] = blk.pos(ra - blk.start, rb - blk.start) as u32;
+                    let pos = blk.pos(ra - blk.start, rb - blk.start) as u32;
+                    k_pairs.push((pos, (10 * e + a * (a + 1) / 2 + b) as u32));
                 }
             }
             element_dofs.push(dofs);
-            element_pos.push(pos);
-            element_rows.push(dofs.map(|d| if d == NO_DOF { n as u32 } else { d }));
             element_patch.push(el.patch as u32);
         }
+        let k_gather = Gather::new(&k_pairs, 10 * ne as u32);
+        let rhs_gather = Gather::new(&rhs_pairs, 4 * ne as u32);
         let tables: Vec<PatchTables> = mesh
             .patches
             .iter()
@@ -553,17 +729,19 @@ impl BandSystem {
             unknown_block: unknown_block.into(),
             mesh_to_internal: mesh_to_internal.into(),
             element_dofs: element_dofs.into(),
-            element_pos: element_pos.into(),
-            element_rows: element_rows.into(),
             element_patch: element_patch.into(),
             tables: tables.into(),
-            k_band: vec![0.0; base + 1],
+            k_gather,
+            rhs_gather,
+            k_element: vec![0.0; 10 * ne + 1],
+            rhs_element: vec![[0.0; 4]; 4 * ne + 1],
+            k_band: vec![0.0; base],
             l_band: vec![0.0; base],
             inv_diag: vec![0.0; n],
             column: vec![0.0; width_max + 1],
-            b0: vec![0.0; n + 1],
-            b_top: vec![0.0; n + 1],
-            b_bottom: vec![0.0; n + 1],
+            b0: vec![0.0; n],
+            b_top: vec![0.0; n],
+            b_bottom: vec![0.0; n],
             b: vec![0.0; n],
             p: vec![0.0; n],
             dp: vec![0.0; 2 * n],
@@ -624,53 +802,51 @@ impl BandSystem {
 
     #[inline(always)]
     fn assemble_body(&mut self, g: &GaussInputs) {
-        self.k_band.fill(0.0);
-        self.b0.fill(0.0);
-        self.b_top.fill(0.0);
-        self.b_bottom.fill(0.0);
-        let ne = self.element_rows.len();
+        let ne = self.element_patch.len();
         let q = 4 * ne;
-        // Per element: its patch tables, scatter targets and 4 Gauss points of each input.
+        // Element by element into the element buffers (their last, zero entry untouched).
         let elements = self.element_patch[..ne]
             .iter()
-            .zip(&self.element_rows[..ne])
-            .zip(&self.element_pos[..ne])
+            .zip(self.k_element.chunks_exact_mut(10))
+            .zip(self.rhs_element.chunks_exact_mut(4))
             .zip(g.coefficient[..q].chunks_exact(4))
             .zip(g.source[..q].chunks_exact(4))
             .zip(g.flux[..q].chunks_exact(4))
             .zip(g.squeeze_top[..q].chunks_exact(4))
             .zip(g.squeeze_bottom[..q].chunks_exact(4));
-        for (((((((&patch, rows), pos), cq), fq), flq), stq), sbq) in elements {
+        for (((((((&patch, ke), rhs), cq), fq), flq), stq), sbq) in elements {
             let t = &self.tables[patch as usize];
-            let mut ke = [0.0f64; 10];
-            let mut be = [0.0f64; 4];
-            let mut bt = [0.0f64; 4];
-            let mut bb = [0.0f64; 4];
+            let mut k_e = [0.0f64; 10];
+            let mut b_e = [0.0f64; 4];
+            let mut t_e = [0.0f64; 4];
+            let mut m_e = [0.0f64; 4];
             for q in 0..4 {
                 let (c, f, fl, st, sb) = (cq[q], fq[q], flq[q], stq[q], sbq[q]);
                 let (mass, dn_dy) = (&t.mass[q], &t.dn_dy_weighted[q]);
                 for a in 0..4 {
                     let m = mass[a];
-                    be[a] += -f * m + fl * dn_dy[a];
-                    bt[a] -= st * m;
-                    bb[a] -= sb * m;
+                    b_e[a] += -f * m + fl * dn_dy[a];
+                    t_e[a] -= st * m;
+                    m_e[a] -= sb * m;
                 }
                 // Lower triangle only (the tables are exactly symmetric).
-                for (k, s) in ke.iter_mut().zip(&t.stiffness_lower[q]) {
+                for (k, s) in k_e.iter_mut().zip(&t.stiffness_lower[q]) {
                     *k += c * s;
                 }
             }
-            // Edge nodes and pairs land in the spare entries: no branches.
-            for a in 0..4 {
-                let da = rows[a] as usize;
-                self.b0[da] += be[a];
-                self.b_top[da] += bt[a];
-                self.b_bottom[da] += bb[a];
-            }
-            for (&k, &v) in pos.iter().zip(&ke) {
-                self.k_band[k as usize] += v;
+            ke.copy_from_slice(&k_e);
+            for (a, r) in rhs.iter_mut().enumerate() {
+                *r = [b_e[a], t_e[a], m_e[a], 0.0];
             }
         }
+        // Then each entry of K and of the right-hand sides gathers its elements' parts.
+        self.k_gather.sum_into(&self.k_element, &mut self.k_band);
+        let rhs = [
+            &mut self.b0[..],
+            &mut self.b_top[..],
+            &mut self.b_bottom[..],
+        ];
+        self.rhs_gather.sum_lanes_into(&self.rhs_element, rhs);
     }
 
     /// Solves the assembled system for squeeze rates (ė_t, ė_b) [m/s] with p ≥ 0, warm
@@ -765,26 +941,10 @@ impl BandSystem {
                 continue;
             }
             let w = blk.width;
-            let stride = w + 1;
             let cav = &self.cavitated[blk.start..blk.start + blk.len];
-            let rows = blk.base..blk.base + blk.len * stride;
+            let rows = blk.base..blk.base + blk.len * blk.stride();
             let (k, l) = (&self.k_band[rows.clone()], &mut self.l_band[rows]);
-            for r in r0..blk.len {
-                let (src, dst) = (&k[r * stride..][..stride], &mut l[r * stride..][..stride]);
-                if cav[r] {
-                    dst.fill(0.0);
-                    dst[w] = src[w];
-                } else {
-                    let lo = r.saturating_sub(w);
-                    let s0 = w + lo - r;
-                    dst[..s0].fill(0.0);
-                    // Columns of cavitated nodes become +0.0: a bit mask, no branch.
-                    for ((d, &v), &cc) in dst[s0..w].iter_mut().zip(&src[s0..w]).zip(&cav[lo..r]) {
-                        *d = f64::from_bits(v.to_bits() & (cc as u64).wrapping_sub(1));
-                    }
-                    dst[w] = src[w];
-                }
-            }
+            masked_rows(k, l, w, r0, cav);
             let inv = &mut self.inv_diag[blk.start..blk.start + blk.len];
             if !band_cholesky(l, inv, w, r0, &mut self.column, cav) {
                 return Err(solve_error("Reynolds matrix is not positive definite"));
