@@ -304,6 +304,17 @@ const TABLE_RANGES: [TableRange; 3] = [
     },
 ];
 
+/// Where the first two ranges end (H [1]) and the index of each range's first interval.
+const RANGE_ENDS: [f64; 2] = [
+    TABLE_RANGES[0].start + TABLE_RANGES[0].count as f64 * TABLE_RANGES[0].step,
+    TABLE_RANGES[1].start + TABLE_RANGES[1].count as f64 * TABLE_RANGES[1].step,
+];
+const RANGE_FIRSTS: [usize; 3] = [
+    0,
+    TABLE_RANGES[0].count,
+    TABLE_RANGES[0].count + TABLE_RANGES[1].count,
+];
+
 /// Largest H [1] covered by the table; above it [`FlowFactors::tabulated`] evaluates the
 /// closed forms.
 pub const TABLE_H_MAX: f64 = 336.5;
@@ -510,10 +521,36 @@ impl FlowFactorTable {
     /// [`FlowFactors::at`] within the table error.
     #[inline(always)]
     pub fn at(&self, h_ratio: f64, vr_diff: f64) -> FlowFactors {
+        self.at_located(self.interval(h_ratio), h_ratio, vr_diff)
+    }
+
+    /// The first half of [`Self::at`]: the table interval and local t of `h_ratio` [1]
+    /// (`usize::MAX` above the table), branch-free in the table's range; the same
+    /// numbers as the range-by-range search. A pass over many points that does only this,
+    /// then one that does only [`Self::at_located`], keeps more points in flight than
+    /// one pass with both (each half is a short chain of dependent operations).
+    #[inline(always)]
+    pub fn interval(&self, h_ratio: f64) -> (usize, f64) {
+        // never NaN (max ignores a NaN h_ratio, as `locate`'s callers do)
         let h = h_ratio.max(H_FLOOR);
-        match self.locate(h) {
-            Some((i, t, _)) if i >= self.coefficients.len() => {
-                let v = horner(&self.far[i - self.coefficients.len()], t);
+        if h >= TABLE_H_MAX {
+            return (usize::MAX, 0.0);
+        }
+        let k = usize::from(h >= RANGE_ENDS[0]) + usize::from(h >= RANGE_ENDS[1]);
+        let r = &TABLE_RANGES[k];
+        let t = (h - r.start) * r.inv_step;
+        // 0 ≤ t ≤ count (as in `locate`)
+        let i = (t as i64 as usize).min(r.count - 1);
+        (RANGE_FIRSTS[k] + i, t - i as f64)
+    }
+
+    /// The second half of [`Self::at`], from [`Self::interval`]`(h_ratio)`.
+    #[inline(always)]
+    pub fn at_located(&self, (i, t): (usize, f64), h_ratio: f64, vr_diff: f64) -> FlowFactors {
+        let near = self.coefficients.len();
+        match i.checked_sub(near) {
+            Some(f) if f < self.far.len() => {
+                let v = horner(&self.far[f], t);
                 FlowFactors {
                     phi_x: 1.0,
                     phi_s: vr_diff * v[0],
@@ -523,7 +560,7 @@ impl FlowFactorTable {
                     phi_fp: 1.0,
                 }
             }
-            Some((i, t, _)) => {
+            None => {
                 let v = horner(&self.coefficients[i], t);
                 FlowFactors {
                     phi_x: v[0],
@@ -534,7 +571,7 @@ impl FlowFactorTable {
                     phi_fp: v[5],
                 }
             }
-            None => FlowFactors::at(h_ratio, vr_diff),
+            Some(_) => FlowFactors::at(h_ratio, vr_diff),
         }
     }
 
@@ -809,6 +846,26 @@ mod tests {
         let a = shear_flow_function(5.0);
         let b = shear_flow_function(5.0 + 1e-9);
         assert!((a - b).abs() / a < 2e-3, "{a} vs {b}");
+    }
+
+    #[test]
+    fn branch_free_interval_is_the_range_search() {
+        let table = FlowFactorTable::new();
+        let mut hs: Vec<f64> = vec![f64::NAN, -1.0, 0.0, 0.5, 16.5, 80.5, 336.5, 1e9];
+        for r in &TABLE_RANGES {
+            for i in 0..=r.count {
+                let node = r.start + i as f64 * r.step;
+                hs.extend([node, node.next_down(), node.next_up(), node + 0.37 * r.step]);
+            }
+        }
+        for h in hs {
+            let expect = match table.locate(h.max(H_FLOOR)) {
+                Some((i, t, _)) => (i, t.to_bits()),
+                None => (usize::MAX, 0.0f64.to_bits()),
+            };
+            let (i, t) = table.interval(h);
+            assert_eq!((i, t.to_bits()), expect, "H = {h}");
+        }
     }
 
     #[test]

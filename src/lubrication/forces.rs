@@ -14,6 +14,7 @@
 //! - Friction moment: the axial force acts at x_rel = R cos α − C_p from the pin, so
 //!   dM = (R cos α − C_p) dF_y.
 
+use super::band::dot;
 use super::cpu::with_avx2_twin;
 use super::mesh::{Mesh, NO_DOF};
 use super::reynolds::ReynoldsSystem;
@@ -94,12 +95,15 @@ with_avx2_twin! {
         fields: [&[f64]; N],
     ) -> [PressureLoad; N] {
         let mut out = [PressureLoad::default(); N];
+        // Sums in interleaved lanes (a fixed order, so reproducible; one running sum is a
+        // chain of dependent additions): four over the nodes, one per Gauss point of an
+        // element over the elements.
         for (load, p) in out.iter_mut().zip(fields.iter()) {
-            for (i, &pi) in p.iter().enumerate() {
-                load.lateral_n += weights.lateral_m2[i] * pi;
-                load.moment_nm += weights.moment_m3[i] * pi;
-            }
+            load.lateral_n = dot(&weights.lateral_m2[..p.len()], p);
+            load.moment_nm = dot(&weights.moment_m3[..p.len()], p);
         }
+        let mut friction = [[0.0f64; 4]; N];
+        let mut moment = [[0.0f64; 4]; N];
         let n_el = shear_weight.len() / 4;
         for e in 0..n_el {
             let t = system.tables(system.element_patch(e));
@@ -119,10 +123,15 @@ with_avx2_twin! {
                     let dpdy =
                         d[0] * pe[f][0] + d[1] * pe[f][1] + d[2] * pe[f][2] + d[3] * pe[f][3];
                     let df = shear_weight[gi] * dpdy;
-                    out[f].friction_n += df;
-                    out[f].moment_nm += friction_lever_m[gi] * df;
+                    friction[f][q] += df;
+                    moment[f][q] += friction_lever_m[gi] * df;
                 }
             }
+        }
+        for f in 0..N {
+            let (a, m) = (&friction[f], &moment[f]);
+            out[f].friction_n = (a[0] + a[1]) + (a[2] + a[3]);
+            out[f].moment_nm += (m[0] + m[1]) + (m[2] + m[3]);
         }
         out
     }

@@ -34,7 +34,7 @@ use super::ehd::{
     JACOBIAN_REFRESH_RATIO, KINEMATIC_INPUTS,
 };
 use super::film::{SkirtGeometry, FILM_FLOOR_RATIO};
-use super::flow_factors::{FlowFactorTable, FlowFactors};
+use super::flow_factors::FlowFactorTable;
 use super::forces::{pressure_loads, PressureWeights};
 use super::jfo_film::{FilmInputs, JfoBalance, JfoFilm, JfoWarmStart};
 use super::mesh::{Mesh, NO_DOF};
@@ -978,9 +978,9 @@ impl FilmSolver {
         let table = &*self.flow;
         let contact = &self.contact;
         let (vr_diff, boundary_friction) = (self.vr_diff, self.boundary_friction);
-        // In chunks of Gauss points, four passes that each keep few values live: the
-        // gap, the table lookups, the per-point outputs (straight-line arithmetic), and
-        // the load sums in point order (the same operations and order as one pass).
+        // In chunks of Gauss points, passes that each keep few values live: the gap, the
+        // table lookups, the per-point outputs (straight-line arithmetic), and the
+        // chunk's load sums.
         let mut start = 0;
         while start < n {
             let end = (start + GAUSS_CHUNK).min(n);
@@ -1007,21 +1007,47 @@ impl FilmSolver {
                 }
                 slope[j] = dh_dy;
             }
-            let mut ff = [FlowFactors::default(); GAUSS_CHUNK];
+            // The factors in one array each (a chunk of structs went through a stack
+            // temporary whose copy stalled on store forwarding).
+            let mut phi_x = [0.0f64; GAUSS_CHUNK];
+            let mut phi_s = [0.0f64; GAUSS_CHUNK];
+            let mut phi_c = [0.0f64; GAUSS_CHUNK];
+            let mut phi_f = [0.0f64; GAUSS_CHUNK];
+            let mut phi_fs = [0.0f64; GAUSS_CHUNK];
+            let mut phi_fp = [0.0f64; GAUSS_CHUNK];
             let mut f52 = [0.0f64; GAUSS_CHUNK];
+            // The table intervals first, then the cubics (two short chains per point
+            // instead of one long one, so more points are in flight).
+            let mut interval = [(0usize, 0.0f64); GAUSS_CHUNK];
+            if REYNOLDS {
+                for j in 0..m {
+                    interval[j] = table.interval(ratio[j]);
+                }
+            }
             for j in 0..m {
-                ff[j] = if REYNOLDS {
-                    table.at(ratio[j], vr_diff)
+                let ff = if REYNOLDS {
+                    table.at_located(interval[j], ratio[j], vr_diff)
                 } else {
                     table.shear_factors(ratio[j], vr_diff)
                 };
+                phi_x[j] = ff.phi_x;
+                phi_s[j] = ff.phi_s;
+                phi_c[j] = ff.phi_c;
+                phi_f[j] = ff.phi_f;
+                phi_fs[j] = ff.phi_fs;
+                phi_fp[j] = ff.phi_fp;
+            }
+            for j in 0..m {
                 f52[j] = contact.f52(ratio[j]);
             }
+            // Per-point loads (zero past m, so the chunk's sums run over all of it).
             let mut dfx = [0.0f64; GAUSS_CHUNK];
+            let mut dfy_v = [0.0f64; GAUSS_CHUNK];
             let mut dfy_c = [0.0f64; GAUSS_CHUNK];
+            let mut dm = [0.0f64; GAUSS_CHUNK];
             for j in 0..m {
                 let i = start + j;
-                let (ff, h) = (&ff[j], gap[j]);
+                let h = gap[j];
                 let cos_a = cos_alpha[i];
                 let (hr, dh_dy, sq) = if h > h_floor {
                     (h, slope[j], -cos_a)
@@ -1030,31 +1056,32 @@ impl FilmSolver {
                 };
                 if REYNOLDS {
                     let frac = fraction[i];
-                    coefficient[i] = ff.phi_x * hr * hr * hr * inv_12mu;
-                    source[i] = 0.5 * u * ff.phi_c * dh_dy;
-                    flux[i] = -0.5 * u * sigma * ff.phi_s;
-                    squeeze_top[i] = ff.phi_c * sq * (1.0 - frac);
-                    squeeze_bottom[i] = ff.phi_c * sq * frac;
+                    coefficient[i] = phi_x[j] * hr * hr * hr * inv_12mu;
+                    source[i] = 0.5 * u * phi_c[j] * dh_dy;
+                    flux[i] = -0.5 * u * sigma * phi_s[j];
+                    squeeze_top[i] = phi_c[j] * sq * (1.0 - frac);
+                    squeeze_bottom[i] = phi_c[j] * sq * frac;
                 }
                 let w = weight[i];
-                poiseuille[i] = ff.phi_fp * 0.5 * hr * w;
+                poiseuille[i] = phi_fp[j] * 0.5 * hr * w;
                 // Asperity normal force and moment (force balance in `forces`).
                 let pc = contact_pa * f52[j] * w;
                 contact_load[i] = pc;
                 dfx[j] = -pc * cos_a;
                 // Couette shear and asperity friction along +y on the piston.
-                couette_shear[i] = -u * mu * (ff.phi_f + ff.phi_fs) / hr * w;
-                dfy_c[j] = -boundary_friction * sliding * pc;
+                let shear = -u * mu * (phi_f[j] + phi_fs[j]) / hr * w;
+                couette_shear[i] = shear;
+                dfy_v[j] = shear;
+                let fc = -boundary_friction * sliding * pc;
+                dfy_c[j] = fc;
+                dm[j] = (y_m[i] - ap) * dfx[j] + lever[i] * (shear + fc);
             }
-            for j in 0..m {
-                let i = start + j;
-                let (dfx, dfy_v, dfy_c) = (dfx[j], couette_shear[i], dfy_c[j]);
-                out.lateral_n += dfx;
-                out.moment_nm += (y_m[i] - ap) * dfx;
-                out.friction_viscous_n += dfy_v;
-                out.friction_contact_n += dfy_c;
-                out.moment_nm += lever[i] * (dfy_v + dfy_c);
-            }
+            // The sums in four interleaved lanes (a fixed order, so reproducible; one
+            // running sum per load was a chain of dependent additions through memory).
+            out.lateral_n += lane_sum(&dfx);
+            out.moment_nm += lane_sum(&dm);
+            out.friction_viscous_n += lane_sum(&dfy_v);
+            out.friction_contact_n += lane_sum(&dfy_c);
             start = end;
         }
         out
@@ -1063,6 +1090,18 @@ impl FilmSolver {
 
 /// Gauss points per chunk of [`FilmSolver::evaluate_gauss_points`]'s passes.
 const GAUSS_CHUNK: usize = 32;
+
+/// Σ v over one chunk in four interleaved partial sums, combined pairwise.
+#[inline(always)]
+fn lane_sum(v: &[f64; GAUSS_CHUNK]) -> f64 {
+    let mut acc = [0.0f64; 4];
+    for q in v.chunks_exact(4) {
+        for (a, &x) in acc.iter_mut().zip(q) {
+            *a += x;
+        }
+    }
+    (acc[0] + acc[1]) + (acc[2] + acc[3])
+}
 
 /// Every kinematic input of a film call is finite (the time is checked by the
 /// mass-conserving film only, which uses it).
