@@ -29,8 +29,9 @@
 //! finite-difference calls in e_t and e_b (step atol_pos/100). J is kept across iterations
 //! and steps while Newton converges well; slow convergence (rate > 0.3 or 3 iterations)
 //! requests a cheap rebuild (no skirt calls) for the next step, a failed Newton a cheap
-//! and then a full rebuild, and only then the step is cut by 4. The small dense LU of
-//! c₀ I − J is redone for every step (microseconds).
+//! and then a full rebuild, and only then the step is cut by 4. The small dense LU is
+//! redone for every step, of the NQ × NQ Schur complement c₀² I − c₀ B − A of J's
+//! velocity block (J = [[0, I], [A, B]]; `NewtonMatrix`).
 //!
 //! Newton stops when η‖Δ‖ ≤ κ = 0.2 (Hairer–Wanner's test, η the contraction estimate
 //! carried from step to step as η^0.8): the iteration error left is at most a fifth of
@@ -620,11 +621,7 @@ impl<'a> Stepper<'a> {
             }
         }
         // Newton iteration matrix.
-        let mut nm = -self.st.jacobian;
-        for i in 0..NY {
-            nm[(i, i)] += c[0];
-        }
-        let lu = nm.lu();
+        let nm = NewtonMatrix::new(&self.st.jacobian, c[0]).ok_or(Fail::Singular)?;
         let mut y_it = y_pred;
         let mut eta = self.st.newton_rate.max(f64::EPSILON).powf(0.8);
         let mut d_prev = 0.0;
@@ -637,11 +634,7 @@ impl<'a> Stepper<'a> {
             for i in 0..NY {
                 r[i] = -(c[0] * y_it[i] + hist_term[i] - e.f[i]);
             }
-            let delta = lu.solve(&r).ok_or(Fail::Singular)?;
-            let mut dv = [0.0; NY];
-            for i in 0..NY {
-                dv[i] = delta[i];
-            }
+            let dv = nm.solve(&r).ok_or(Fail::Singular)?;
             let d = wrms(&dv, &weights);
             if !d.is_finite() {
                 return Err(Fail::NonFinite);
@@ -896,6 +889,46 @@ pub(crate) fn project_dependent_velocities(
         out[j] += dv[c];
     }
     out.iter().all(|z| z.is_finite()).then_some(out)
+}
+
+/// The Newton matrix c₀ I − J of a BDF step for J = ∂ẏ/∂y = [[0, I], [A, B]] (y = (q, v);
+/// `refresh_jacobian` builds the top block exactly), solved by eliminating the position
+/// block: Δq = (r_q + Δv)/c₀ and (c₀² I − c₀ B − A) Δv = c₀ r_v + A r_q. One LU of
+/// NQ × NQ per step instead of NY × NY (an eighth of the operations).
+struct NewtonMatrix {
+    c0: f64,
+    a: SMatrix<f64, NQ, NQ>,
+    lu: nalgebra::LU<f64, nalgebra::Const<NQ>, nalgebra::Const<NQ>>,
+}
+
+impl NewtonMatrix {
+    /// `None` if c₀ is zero or not finite.
+    fn new(jacobian: &SMatrix<f64, NY, NY>, c0: f64) -> Option<Self> {
+        if !(c0.is_finite() && c0 != 0.0) {
+            return None;
+        }
+        let a: SMatrix<f64, NQ, NQ> = jacobian.fixed_view::<NQ, NQ>(NQ, 0).into_owned();
+        let b = jacobian.fixed_view::<NQ, NQ>(NQ, NQ);
+        let mut s = -(b * c0) - a;
+        for i in 0..NQ {
+            s[(i, i)] += c0 * c0;
+        }
+        Some(Self { c0, a, lu: s.lu() })
+    }
+
+    /// Δy with (c₀ I − J) Δy = r; `None` if the matrix is singular.
+    fn solve(&self, r: &SVector<f64, NY>) -> Option<[f64; NY]> {
+        let rq = r.fixed_rows::<NQ>(0);
+        let rv = r.fixed_rows::<NQ>(NQ);
+        let rhs = rv * self.c0 + self.a * rq;
+        let dv = self.lu.solve(&rhs)?;
+        let mut out = [0.0; NY];
+        for i in 0..NQ {
+            out[i] = (rq[i] + dv[i]) / self.c0;
+            out[NQ + i] = dv[i];
+        }
+        Some(out)
+    }
 }
 
 /// The dependent coordinates of the coordinate partitioning and the solve of the
