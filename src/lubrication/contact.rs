@@ -90,7 +90,10 @@ impl GreenwoodTripp {
         self.coefficient_pa
     }
 
-    /// F_{5/2}(λ), interpolated; 0 for λ ≥ 7, asymptotic series for λ < −10.
+    /// F_{5/2}(λ), interpolated; 0 for λ ≥ 7, asymptotic series for λ < −10. Inlined
+    /// into the Gauss-point pass (and so into its AVX2 instance): out of line, the call
+    /// per point cost more than the usual λ ≥ 7 test.
+    #[inline(always)]
     pub fn f52(&self, lambda: f64) -> f64 {
         if lambda >= LAMBDA_MAX || lambda.is_nan() {
             return 0.0;
