@@ -198,7 +198,8 @@ fn the_mass_conserving_film_balances_mass_on_every_step_and_over_the_cycle() {
 /// set them when the integrator's Newton test became κ = 0.2 of the tolerance and the
 /// outputs' load was carried to the accepted state (`multibody::integrator`'s module
 /// docs); session 11 moved them by round-off only (at most 1e-9 relative: the banded
-/// LDLᵀ, load sums in lanes, the Newton matrix's Schur complement; docs/architecture.md).
+/// LDLᵀ, load sums in lanes, the Newton matrix's Schur complement, the dynamics' reduced
+/// system; docs/architecture.md).
 /// Against the binary built from main before the
 /// mass-conserving film was wired (0054d65) they move by at most issue 12's 0.05 % in
 /// friction power loss and peak sideForce, and by less than 0.1 % in the rest: that
@@ -220,42 +221,42 @@ fn reynolds_mode_stays_within_0_05_percent_of_main_and_is_pinned_bit_for_bit() {
         (
             "frictionPowerLossW",
             s.friction_power_loss_w,
-            "170.62253767066653",
+            "170.62253766696804",
             "170.62408713090895",
             5e-4,
         ),
         (
             "peakSideForceN",
             s.peak_side_force_n,
-            "6903.121811231524",
+            "6903.121811215753",
             "6903.534719175992",
             5e-4,
         ),
         (
             "minFilmThicknessM",
             s.min_film_thickness_m,
-            "2.4997555533793136e-5",
+            "2.4997555534806963e-5",
             "0.000024997571788982706",
             1e-3,
         ),
         (
             "peakLateralKineticEnergyJ",
             s.peak_lateral_kinetic_energy_j,
-            "5.11679909081112e-5",
+            "5.116799087808159e-5",
             "0.00005116873905910472",
             1e-3,
         ),
         (
             "peakFilmPressurePa",
             s.peak_film_pressure_pa,
-            "2190928.6813886985",
+            "2190928.681130869",
             "2190450.503521636",
             1e-3,
         ),
         (
             "lastCycleChangeM",
             s.last_cycle_change_m,
-            "2.7111698550714366e-5",
+            "2.7111698544732304e-5",
             "0.000027112533294552647",
             1e-3,
         ),

@@ -14,6 +14,128 @@ use nalgebra::{SMatrix, SVector};
 
 const NA: usize = NQ + NC;
 
+/// Unknowns of [`solve_massless_crank`]'s reduced system: λ and the crank's q̈.
+const NR: usize = NC + 3;
+
+/// The augmented system with the rod's and piston's accelerations eliminated, for the
+/// usual massless, driven crank (its three masses zero, all others positive; `None`
+/// otherwise, or if singular). With S the coordinates with mass and Z the crank's,
+/// q̈_S = M_S⁻¹ (Q_S − Φ_Sᵀ λ) leaves
+///
+/// ```text
+/// [ −Φ_S M_S⁻¹ Φ_Sᵀ   Φ_Z ] [ λ   ]   [ c − Φ_S M_S⁻¹ Q_S ]
+/// [ Φ_Zᵀ              0   ] [ q̈_Z ] = [ Q_Z               ]
+/// ```
+///
+/// (c the right-hand side of the constraint rows): one LU of 10 × 10 instead of 16 × 16,
+/// a quarter of the operations (nalgebra's LU of the augmented system was 15 % of the
+/// fast setting's instructions). A released driver's row is λ₆ = 0, as in
+/// [`solve_augmented`].
+fn solve_massless_crank(
+    cfg: &MechanismConfig,
+    ce: &ConstraintEval,
+    mass: &[f64; NQ],
+    force: &[f64; NQ],
+) -> Option<SVector<f64, NA>> {
+    use super::bodies::CRANK;
+    // The crank's coordinates come first, the rod's and piston's (S) after them.
+    const _: () = assert!(CRANK == 0);
+    const S: std::ops::Range<usize> = 3..NQ;
+    let crank = CRANK..CRANK + 3;
+    let with_mass = |j: usize| S.contains(&j);
+    for (j, &m) in mass.iter().enumerate() {
+        let ok = if with_mass(j) {
+            m > 0.0 && m.is_finite()
+        } else {
+            m == 0.0
+        };
+        if !ok {
+            return None;
+        }
+    }
+    let inv_m: [f64; NQ] = std::array::from_fn(|j| if with_mass(j) { 1.0 / mass[j] } else { 0.0 });
+    let (al, be) = (cfg.baumgarte_alpha_per_s, cfg.baumgarte_beta_per_s);
+    let active = |r: usize| !(cfg.driver_released && r == NC - 1);
+    let jac = &ce.jacobian;
+    let mut k = SMatrix::<f64, NR, NR>::zeros();
+    let mut rhs = SVector::<f64, NR>::zeros();
+    for r in 0..NC {
+        if !active(r) {
+            k[(r, r)] = 1.0;
+            continue;
+        }
+        let c = ce.gamma[r] - 2.0 * al * ce.phi_dot[r] - be * be * ce.phi[r];
+        // Row r of Φ_S M_S⁻¹.
+        let g: [f64; NQ] = std::array::from_fn(|j| jac[(r, j)] * inv_m[j]);
+        let mut free = 0.0;
+        for j in S {
+            free += g[j] * force[j];
+        }
+        rhs[r] = c - free;
+        for s in (0..NC).filter(|&s| active(s)) {
+            let mut w = 0.0;
+            for j in S {
+                w += g[j] * jac[(s, j)];
+            }
+            k[(r, s)] = -w;
+        }
+        for (z, j) in crank.clone().enumerate() {
+            k[(r, NC + z)] = jac[(r, j)];
+            k[(NC + z, r)] = jac[(r, j)];
+        }
+    }
+    for (z, j) in crank.clone().enumerate() {
+        rhs[NC + z] = force[j];
+    }
+    let u = k.lu().solve(&rhs)?;
+    let mut x = SVector::<f64, NA>::zeros();
+    for j in 0..NQ {
+        x[j] = if with_mass(j) {
+            let mut reaction = 0.0;
+            for r in 0..NC {
+                reaction += jac[(r, j)] * u[r];
+            }
+            inv_m[j] * (force[j] - reaction)
+        } else {
+            u[NC + (j - CRANK)]
+        };
+    }
+    for r in 0..NC {
+        x[NQ + r] = u[r];
+    }
+    Some(x)
+}
+
+/// The augmented system by one LU (any masses; `None` if singular).
+fn solve_augmented(
+    cfg: &MechanismConfig,
+    ce: &ConstraintEval,
+    mass: &[f64; NQ],
+    force: &[f64; NQ],
+) -> Option<SVector<f64, NA>> {
+    let mut k = SMatrix::<f64, NA, NA>::zeros();
+    let mut rhs = SVector::<f64, NA>::zeros();
+    for i in 0..NQ {
+        k[(i, i)] = mass[i];
+        rhs[i] = force[i];
+    }
+    let (al, be) = (cfg.baumgarte_alpha_per_s, cfg.baumgarte_beta_per_s);
+    for r in 0..NC {
+        let released = cfg.driver_released && r == NC - 1;
+        if released {
+            k[(NQ + r, NQ + r)] = 1.0;
+            continue;
+        }
+        for j in 0..NQ {
+            let a = ce.jacobian[(r, j)];
+            k[(NQ + r, j)] = a;
+            k[(j, NQ + r)] = a;
+        }
+        rhs[NQ + r] = ce.gamma[r] - 2.0 * al * ce.phi_dot[r] - be * be * ce.phi[r];
+    }
+    k.lu().solve(&rhs)
+}
+
 /// Accelerations and multipliers at one state.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Dynamics {
@@ -37,27 +159,10 @@ pub fn solve_dynamics(
     let ce = evaluate(cfg, q, v, driver);
     let force = generalized_forces(cfg, q, gas_force_n, load);
     let mass = cfg.mass_diagonal();
-    let mut k = SMatrix::<f64, NA, NA>::zeros();
-    let mut rhs = SVector::<f64, NA>::zeros();
-    for i in 0..NQ {
-        k[(i, i)] = mass[i];
-        rhs[i] = force[i];
-    }
-    let (al, be) = (cfg.baumgarte_alpha_per_s, cfg.baumgarte_beta_per_s);
-    for r in 0..NC {
-        let released = cfg.driver_released && r == NC - 1;
-        if released {
-            k[(NQ + r, NQ + r)] = 1.0;
-            continue;
-        }
-        for j in 0..NQ {
-            let a = ce.jacobian[(r, j)];
-            k[(NQ + r, j)] = a;
-            k[(j, NQ + r)] = a;
-        }
-        rhs[NQ + r] = ce.gamma[r] - 2.0 * al * ce.phi_dot[r] - be * be * ce.phi[r];
-    }
-    let x = k.lu().solve(&rhs)?;
+    let x = match solve_massless_crank(cfg, &ce, &mass, &force) {
+        Some(x) => x,
+        None => solve_augmented(cfg, &ce, &mass, &force)?,
+    };
     if x.iter().any(|z| !z.is_finite()) {
         return None;
     }
