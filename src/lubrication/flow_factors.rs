@@ -445,21 +445,18 @@ impl FlowFactorTable {
     /// None above [`TABLE_H_MAX`] (and for NaN).
     #[inline(always)]
     fn locate(&self, h: f64) -> Option<(usize, f64, f64)> {
-        let mut first = 0;
-        for r in &TABLE_RANGES {
-            let end = r.start + r.count as f64 * r.step;
-            if h < end {
-                let t = (h - r.start) * r.inv_step;
-                // 0 ≤ t ≤ count here (h ≥ the range's start, finite): the signed
-                // conversion is exact and one instruction, where `as usize` from f64
-                // costs a compare and select on x86-64 (a quarter of the film set-up's
-                // time in the profile)
-                let i = (t as i64 as usize).min(r.count - 1);
-                return Some((first + i, t - i as f64, r.inv_step));
-            }
-            first += r.count;
+        if h.is_nan() || h >= TABLE_H_MAX {
+            return None;
         }
-        None
+        // Branch-free range choice (the ranges' ends are exact binary fractions).
+        let k = usize::from(h >= RANGE_ENDS[0]) + usize::from(h >= RANGE_ENDS[1]);
+        let r = &TABLE_RANGES[k];
+        let t = (h - r.start) * r.inv_step;
+        // 0 ≤ t ≤ count here (h ≥ the range's start, finite): the signed conversion is
+        // exact and one instruction, where `as usize` from f64 costs a compare and
+        // select on x86-64 (a quarter of the film set-up's time in the profile)
+        let i = (t as i64 as usize).min(r.count - 1);
+        Some((RANGE_FIRSTS[k] + i, t - i as f64, r.inv_step))
     }
 
     /// The pressure-flow factor φx alone at `h_ratio` [1]: bit for bit
@@ -525,23 +522,13 @@ impl FlowFactorTable {
     }
 
     /// The first half of [`Self::at`]: the table interval and local t of `h_ratio` [1]
-    /// (`usize::MAX` above the table), branch-free in the table's range; the same
-    /// numbers as the range-by-range search. A pass over many points that does only this,
+    /// (`usize::MAX` above the table). A pass over many points that does only this,
     /// then one that does only [`Self::at_located`], keeps more points in flight than
     /// one pass with both (each half is a short chain of dependent operations).
     #[inline(always)]
     pub fn interval(&self, h_ratio: f64) -> (usize, f64) {
-        // never NaN (max ignores a NaN h_ratio, as `locate`'s callers do)
-        let h = h_ratio.max(H_FLOOR);
-        if h >= TABLE_H_MAX {
-            return (usize::MAX, 0.0);
-        }
-        let k = usize::from(h >= RANGE_ENDS[0]) + usize::from(h >= RANGE_ENDS[1]);
-        let r = &TABLE_RANGES[k];
-        let t = (h - r.start) * r.inv_step;
-        // 0 ≤ t ≤ count (as in `locate`)
-        let i = (t as i64 as usize).min(r.count - 1);
-        (RANGE_FIRSTS[k] + i, t - i as f64)
+        self.locate(h_ratio.max(H_FLOOR))
+            .map_or((usize::MAX, 0.0), |(i, t, _)| (i, t))
     }
 
     /// The second half of [`Self::at`], from [`Self::interval`]`(h_ratio)`.
@@ -849,7 +836,20 @@ mod tests {
     }
 
     #[test]
-    fn branch_free_interval_is_the_range_search() {
+    fn branch_free_range_choice_is_the_range_search() {
+        // The search range by range, as the table was first written.
+        fn search(h: f64) -> Option<(usize, f64, f64)> {
+            let mut first = 0;
+            for r in &TABLE_RANGES {
+                if h < r.start + r.count as f64 * r.step {
+                    let t = (h - r.start) * r.inv_step;
+                    let i = (t as i64 as usize).min(r.count - 1);
+                    return Some((first + i, t - i as f64, r.inv_step));
+                }
+                first += r.count;
+            }
+            None
+        }
         let table = FlowFactorTable::new();
         let mut hs: Vec<f64> = vec![f64::NAN, -1.0, 0.0, 0.5, 16.5, 80.5, 336.5, 1e9];
         for r in &TABLE_RANGES {
@@ -858,14 +858,14 @@ mod tests {
                 hs.extend([node, node.next_down(), node.next_up(), node + 0.37 * r.step]);
             }
         }
+        let bits = |v: Option<(usize, f64, f64)>| v.map(|(i, t, s)| (i, t.to_bits(), s.to_bits()));
         for h in hs {
-            let expect = match table.locate(h.max(H_FLOOR)) {
-                Some((i, t, _)) => (i, t.to_bits()),
-                None => (usize::MAX, 0.0f64.to_bits()),
-            };
-            let (i, t) = table.interval(h);
-            assert_eq!((i, t.to_bits()), expect, "H = {h}");
+            let h = h.max(H_FLOOR);
+            assert_eq!(bits(table.locate(h)), bits(search(h)), "H = {h}");
         }
+        let (i, t) = table.interval(f64::NAN);
+        assert_eq!((i, t.to_bits()), (0, 0.0f64.to_bits()));
+        assert_eq!(table.interval(400.0).0, usize::MAX);
     }
 
     #[test]

@@ -14,6 +14,17 @@ use nalgebra::{SMatrix, SVector};
 
 const NA: usize = NQ + NC;
 
+/// Whether constraint row r is in the equations (a released driver's row is λ₆ = 0).
+fn row_active(cfg: &MechanismConfig, r: usize) -> bool {
+    !(cfg.driver_released && r == NC - 1)
+}
+
+/// Right-hand side of constraint row r: γ − 2ϑ Φ̇ − ζ² Φ.
+fn constraint_rhs(cfg: &MechanismConfig, ce: &ConstraintEval, r: usize) -> f64 {
+    let (al, be) = (cfg.baumgarte_alpha_per_s, cfg.baumgarte_beta_per_s);
+    ce.gamma[r] - 2.0 * al * ce.phi_dot[r] - be * be * ce.phi[r]
+}
+
 /// Unknowns of [`solve_massless_crank`]'s reduced system: λ and the crank's q̈.
 const NR: usize = NC + 3;
 
@@ -54,8 +65,7 @@ fn solve_massless_crank(
         }
     }
     let inv_m: [f64; NQ] = std::array::from_fn(|j| if with_mass(j) { 1.0 / mass[j] } else { 0.0 });
-    let (al, be) = (cfg.baumgarte_alpha_per_s, cfg.baumgarte_beta_per_s);
-    let active = |r: usize| !(cfg.driver_released && r == NC - 1);
+    let active = |r: usize| row_active(cfg, r);
     let jac = &ce.jacobian;
     let mut k = SMatrix::<f64, NR, NR>::zeros();
     let mut rhs = SVector::<f64, NR>::zeros();
@@ -64,7 +74,7 @@ fn solve_massless_crank(
             k[(r, r)] = 1.0;
             continue;
         }
-        let c = ce.gamma[r] - 2.0 * al * ce.phi_dot[r] - be * be * ce.phi[r];
+        let c = constraint_rhs(cfg, ce, r);
         // Row r of Φ_S M_S⁻¹.
         let g: [f64; NQ] = std::array::from_fn(|j| jac[(r, j)] * inv_m[j]);
         let mut free = 0.0;
@@ -119,10 +129,8 @@ fn solve_augmented(
         k[(i, i)] = mass[i];
         rhs[i] = force[i];
     }
-    let (al, be) = (cfg.baumgarte_alpha_per_s, cfg.baumgarte_beta_per_s);
     for r in 0..NC {
-        let released = cfg.driver_released && r == NC - 1;
-        if released {
+        if !row_active(cfg, r) {
             k[(NQ + r, NQ + r)] = 1.0;
             continue;
         }
@@ -131,7 +139,7 @@ fn solve_augmented(
             k[(NQ + r, j)] = a;
             k[(j, NQ + r)] = a;
         }
-        rhs[NQ + r] = ce.gamma[r] - 2.0 * al * ce.phi_dot[r] - be * be * ce.phi[r];
+        rhs[NQ + r] = constraint_rhs(cfg, ce, r);
     }
     k.lu().solve(&rhs)
 }
