@@ -203,3 +203,51 @@ pub fn state_derivative(v: &[f64; NQ], d: &Dynamics) -> [f64; NY] {
     f[NQ..].copy_from_slice(&d.acceleration);
     f
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::multibody::initial_configuration;
+    use crate::params::Parameters;
+
+    /// The reduced system of the massless crank against the augmented LU it replaces, at
+    /// states around the cycle with gas force and a skirt load, driven and released.
+    #[test]
+    fn the_massless_crank_reduction_solves_the_augmented_system() {
+        let mut cfg = MechanismConfig::from_parameters(&Parameters::default());
+        let mass = cfg.mass_diagonal();
+        assert_eq!(&mass[..3], &[0.0; 3], "the reference crank is massless");
+        for released in [false, true] {
+            cfg.driver_released = released;
+            if released {
+                // A released driver needs crank inertia; then the reduction does not apply.
+                cfg.crank_inertia_kg_m2 = 0.05;
+            }
+            for k in 0..8 {
+                let theta = k as f64 * 0.8;
+                let (q, mut v) = initial_configuration(&cfg, theta, 176.0).unwrap();
+                v[crate::multibody::bodies::PISTON] = 0.01;
+                let driver = Driver {
+                    theta_rad: theta,
+                    omega_rad_s: 176.0,
+                    omega_dot_rad_s2: 30.0,
+                };
+                let ce = evaluate(&cfg, &q, &v, &driver);
+                let force = generalized_forces(&cfg, &q, 2e4 * (k as f64), &[300.0, -2.0, 50.0]);
+                let mass = cfg.mass_diagonal();
+                let reduced = solve_massless_crank(&cfg, &ce, &mass, &force);
+                let full = solve_augmented(&cfg, &ce, &mass, &force).unwrap();
+                if released {
+                    assert!(reduced.is_none(), "crank inertia: no reduction");
+                    continue;
+                }
+                let reduced = reduced.unwrap();
+                let scale = full.amax();
+                assert!(
+                    (reduced - full).amax() <= 1e-9 * scale,
+                    "θ = {theta}: {reduced} vs {full}"
+                );
+            }
+        }
+    }
+}
