@@ -351,28 +351,64 @@ fn solve_w<const W: usize>(l: &[f64], inv_diag: &[f64], width: usize, x: &mut [f
 }
 
 with_avx2_twin! {
-    /// λ = K p − b [m³/s] of one block, from the lower band of K and its mirror (the
-    /// whole block at once; `ReynoldsSystem::flux_residual` is the same sum per node).
-    pub(super) fn band_residual / band_residual_avx2(
+    /// λ = K p − b [m³/s] of one block at the rows flagged in `rows` (the others of
+    /// `out` are left as they are), from the lower band of K and its mirror. Each row
+    /// sums −b, its lower band and then the mirrored entries of the later rows in their
+    /// order, skipping p_j = 0: the terms and order of the whole-block residual
+    /// (`band_residual_dyn`, the tests' reference), so bit for bit its values there;
+    /// `ReynoldsSystem::flux_residual` is the same sum per node.
+    pub(super) fn band_residual_rows / band_residual_rows_avx2(
         k: &[f64],
         width: usize,
         p: &[f64],
         b: &[f64],
+        rows: &[bool],
         out: &mut [f64],
     ) {
-        dispatch_width!(width, residual_w(k, width, p, b, out))
+        dispatch_width!(width, residual_rows_w(k, width, p, b, rows, out))
     }
 }
 
-/// [`band_residual`] at the run-time width only.
-#[cfg(test)]
-pub(super) fn band_residual_dyn(k: &[f64], width: usize, p: &[f64], b: &[f64], out: &mut [f64]) {
-    residual_w::<0>(k, width, p, b, out)
+#[inline(always)]
+fn residual_rows_w<const W: usize>(
+    k: &[f64],
+    width: usize,
+    p: &[f64],
+    b: &[f64],
+    rows: &[bool],
+    out: &mut [f64],
+) {
+    let w = Width::<W>(width).get();
+    let stride = w + 1;
+    let len = p.len();
+    let (out, b, rows) = (&mut out[..len], &b[..len], &rows[..len]);
+    for r in 0..len {
+        if !rows[r] {
+            continue;
+        }
+        let row = &k[r * stride..r * stride + stride];
+        let mut s = -b[r];
+        s += if r >= w {
+            dot(&row[..=w], &p[r - w..=r])
+        } else {
+            dot(&row[w - r..], &p[..=r])
+        };
+        // Column r below the diagonal: slot w − (j − r) of the rows j after r.
+        for j in r + 1..len.min(r + w + 1) {
+            let pj = p[j];
+            if pj != 0.0 {
+                s += k[j * stride + w - (j - r)] * pj;
+            }
+        }
+        out[r] = s;
+    }
 }
 
-#[inline(always)]
-fn residual_w<const W: usize>(k: &[f64], width: usize, p: &[f64], b: &[f64], out: &mut [f64]) {
-    let w = Width::<W>(width).get();
+/// λ = K p − b of the whole block, row by row with the mirrored part scattered (the
+/// reference of [`band_residual_rows`]).
+#[cfg(test)]
+pub(super) fn band_residual_dyn(k: &[f64], width: usize, p: &[f64], b: &[f64], out: &mut [f64]) {
+    let w = width;
     let stride = w + 1;
     let len = p.len();
     let out = &mut out[..len];
@@ -489,12 +525,30 @@ mod tests {
                     .zip(&x_ref)
                     .all(|(a, b)| a.to_bits() == b.to_bits()));
                 let (mut res, mut res_ref) = (vec![0.0; len], vec![0.0; len]);
-                band_residual(&k, w, &x, &b, &mut res);
+                band_residual_rows(&k, w, &x, &b, &vec![true; len], &mut res);
                 band_residual_dyn(&k, w, &x, &b, &mut res_ref);
                 assert!(res
                     .iter()
                     .zip(&res_ref)
                     .all(|(a, b)| a.to_bits() == b.to_bits()));
+                // At a subset of rows, with p = 0 at them (as at cavitated nodes): the
+                // same bits there, the other rows untouched.
+                let mut x0 = x.clone();
+                for (v, &id) in x0.iter_mut().zip(&identity) {
+                    if id {
+                        *v = 0.0;
+                    }
+                }
+                let mut part = vec![f64::NAN; len];
+                band_residual_rows(&k, w, &x0, &b, &identity, &mut part);
+                band_residual_dyn(&k, w, &x0, &b, &mut res_ref);
+                for r in 0..len {
+                    if identity[r] {
+                        assert_eq!(part[r].to_bits(), res_ref[r].to_bits(), "w {w} row {r}");
+                    } else {
+                        assert!(part[r].is_nan());
+                    }
+                }
                 let scale = b.iter().fold(0.0f64, |m, v| m.max(v.abs()));
                 assert!(
                     res.iter().all(|r| r.abs() <= 1e-12 * scale * w as f64),

@@ -104,25 +104,42 @@ with_avx2_twin! {
         }
         let mut friction = [[0.0f64; 4]; N];
         let mut moment = [[0.0f64; 4]; N];
-        let n_el = shear_weight.len() / 4;
+        let view = system.elements();
+        // Gauss points 3 and 2 share ξ with 0 and 1 ([`super::mesh::gauss_points`]), so
+        // their ∂N/∂y' rows are equal bit for bit; checked, not assumed.
+        let paired = view.tables.iter().all(|t| {
+            let bits = |q: usize| t.dn_dy[q].map(f64::to_bits);
+            bits(3) == bits(0) && bits(2) == bits(1)
+        });
+        let n_el = (shear_weight.len() / 4).min(view.dofs.len());
+        let (dofs, patch) = (&view.dofs[..n_el], &view.patch[..n_el]);
+        let (shear_weight, friction_lever_m) = (&shear_weight[..4 * n_el], &friction_lever_m[..4 * n_el]);
         for e in 0..n_el {
-            let t = system.tables(system.element_patch(e));
-            let dofs = system.element_dofs(e);
+            let t = &view.tables[patch[e] as usize];
             let mut pe = [[0.0; 4]; N];
-            for a in 0..4 {
-                if dofs[a] != NO_DOF {
-                    for f in 0..N {
-                        pe[f][a] = fields[f][dofs[a] as usize];
-                    }
+            for (a, &d) in dofs[e].iter().enumerate() {
+                for f in 0..N {
+                    // 0 on an edge node (no unknown): a select, not a branch.
+                    pe[f][a] = fields[f].get(d as usize).copied().unwrap_or(0.0);
+                }
+            }
+            // ∂p/∂y' at the Gauss points: with the pairs of equal ∂N/∂y' (the bilinear
+            // element's, which depend on ξ only) once per pair, the same numbers.
+            let mut dpdy = [[0.0f64; 4]; N];
+            for q in 0..4 {
+                let d = &t.dn_dy[q];
+                for f in 0..N {
+                    dpdy[f][q] = if paired && q >= 2 {
+                        dpdy[f][3 - q]
+                    } else {
+                        d[0] * pe[f][0] + d[1] * pe[f][1] + d[2] * pe[f][2] + d[3] * pe[f][3]
+                    };
                 }
             }
             for q in 0..4 {
                 let gi = 4 * e + q;
-                let d = &t.dn_dy[q];
                 for f in 0..N {
-                    let dpdy =
-                        d[0] * pe[f][0] + d[1] * pe[f][1] + d[2] * pe[f][2] + d[3] * pe[f][3];
-                    let df = shear_weight[gi] * dpdy;
+                    let df = shear_weight[gi] * dpdy[f][q];
                     friction[f][q] += df;
                     moment[f][q] += friction_lever_m[gi] * df;
                 }

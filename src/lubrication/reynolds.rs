@@ -33,7 +33,7 @@
 
 use std::sync::Arc;
 
-use super::band::{band_cholesky, band_residual, band_solve, max_abs};
+use super::band::{band_cholesky, band_residual_rows, band_solve, max_abs};
 use super::cpu::with_avx2_twin;
 use super::mesh::{gauss_points, shape, shape_derivatives, Mesh, NO_DOF};
 use super::reynolds_sparse::SparseSystem;
@@ -124,6 +124,18 @@ impl PatchTables {
         }
         t
     }
+}
+
+/// The element data of a [`ReynoldsSystem`]: per element its four unknowns ([`NO_DOF`]
+/// on edges) and patch, and each patch's tables.
+#[derive(Debug, Clone, Copy)]
+pub struct ElementView<'a> {
+    /// Unknown indices of each element's nodes.
+    pub dofs: &'a [[u32; 4]],
+    /// Patch of each element.
+    pub patch: &'a [u32],
+    /// Tables of each patch.
+    pub tables: &'a [PatchTables],
 }
 
 /// Result of one cavitating solve.
@@ -273,6 +285,16 @@ impl ReynoldsSystem {
     /// Unknown indices of element `e` ([`NO_DOF`] on edges).
     pub fn element_dofs(&self, e: usize) -> &[u32; 4] {
         forward!(self, s => s.element_dofs(e))
+    }
+
+    /// Every element's unknowns and patch, and the patch tables, as slices (for loops
+    /// over all elements: one backend match instead of one per element).
+    pub fn elements(&self) -> ElementView<'_> {
+        forward!(self, s => ElementView {
+            dofs: &s.element_dofs,
+            patch: &s.element_patch,
+            tables: &s.tables,
+        })
     }
 
     /// Assembles K (values only) and the three right-hand sides from Gauss-point inputs.
@@ -877,11 +899,13 @@ impl BandSystem {
                 let rows = blk.start..blk.start + blk.len;
                 if self.cavitated[rows.clone()].contains(&true) {
                     let k = &self.k_band[blk.base..blk.base + blk.len * blk.stride()];
-                    band_residual(
+                    // λ only where it is read: at the cavitated unknowns.
+                    band_residual_rows(
                         k,
                         blk.width,
                         &self.p[rows.clone()],
                         &self.b[rows.clone()],
+                        &self.cavitated[rows.clone()],
                         &mut self.lambda[rows],
                     );
                 }
