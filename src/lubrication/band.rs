@@ -404,6 +404,71 @@ fn residual_rows_w<const W: usize>(
     }
 }
 
+with_avx2_twin! {
+    /// Rows `r0..` of the cavitation-modified K into `l` (band rows of one block,
+    /// stride w + 1): the rows and columns of cavitated unknowns (`cav`) become identity
+    /// coupling (the diagonal kept, the off-diagonals +0.0), slots before column 0 are
+    /// +0.0 and the rest is copied.
+    pub(super) fn masked_rows / masked_rows_avx2(
+        k: &[f64],
+        l: &mut [f64],
+        width: usize,
+        r0: usize,
+        cav: &[bool],
+    ) {
+        dispatch_width!(width, masked_rows_w(k, l, width, r0, cav))
+    }
+}
+
+/// [`masked_rows`] at the run-time width only (the tests' reference).
+#[cfg(test)]
+pub(super) fn masked_rows_dyn(k: &[f64], l: &mut [f64], width: usize, r0: usize, cav: &[bool]) {
+    masked_rows_w::<0>(k, l, width, r0, cav)
+}
+
+#[inline(always)]
+fn masked_rows_w<const W: usize>(k: &[f64], l: &mut [f64], width: usize, r0: usize, cav: &[bool]) {
+    let w = Width::<W>(width).get();
+    let stride = w + 1;
+    let len = cav.len();
+    // Cavitated unknowns among the columns r − w..r of row r (a sliding count).
+    let mut window = cav[r0.saturating_sub(w)..r0.min(len)]
+        .iter()
+        .filter(|&&c| c)
+        .count();
+    for r in r0..len {
+        let (src, dst) = (&k[r * stride..][..stride], &mut l[r * stride..][..stride]);
+        if r >= w {
+            // A whole row of the band: fixed lengths where W is known.
+            if cav[r] {
+                dst[..w].fill(0.0);
+            } else if window == 0 {
+                dst[..w].copy_from_slice(&src[..w]);
+            } else {
+                // Columns of cavitated nodes become +0.0: a bit mask, no branch.
+                for ((d, &v), &cc) in dst[..w].iter_mut().zip(&src[..w]).zip(&cav[r - w..r]) {
+                    *d = f64::from_bits(v.to_bits() & (cc as u64).wrapping_sub(1));
+                }
+            }
+        } else {
+            let s0 = w - r;
+            dst[..s0].fill(0.0);
+            if cav[r] {
+                dst[s0..w].fill(0.0);
+            } else {
+                for ((d, &v), &cc) in dst[s0..w].iter_mut().zip(&src[s0..w]).zip(&cav[..r]) {
+                    *d = f64::from_bits(v.to_bits() & (cc as u64).wrapping_sub(1));
+                }
+            }
+        }
+        dst[w] = src[w];
+        window += usize::from(cav[r]);
+        if r >= w {
+            window -= usize::from(cav[r - w]);
+        }
+    }
+}
+
 /// λ = K p − b of the whole block, row by row with the mirrored part scattered (the
 /// reference of [`band_residual_rows`]).
 #[cfg(test)]
@@ -470,6 +535,43 @@ mod tests {
 
     /// The `_dyn` references are compiled for the baseline ISA only, so on a CPU with
     /// AVX2 this also compares the AVX2 instances ([`super::super::cpu`]) with it.
+    #[test]
+    fn masked_rows_make_cavitated_rows_and_columns_identity_coupling() {
+        for w in [3usize, 6, 12, 17] {
+            for len in [w / 2 + 1, w + 3, 4 * w + 5] {
+                let stride = w + 1;
+                let (k, _) = band_matrix(len, w, 7 + w as u64);
+                // A cavitation pattern with runs, independent of the matrix's zeros.
+                let cav: Vec<bool> = (0..len).map(|r| (r / 3 + r % 2) % 3 == 0).collect();
+                for r0 in [0, len / 2] {
+                    let mut l = vec![f64::NAN; len * stride];
+                    masked_rows(&k, &mut l, w, r0, &cav);
+                    let mut l_dyn = vec![f64::NAN; len * stride];
+                    masked_rows_dyn(&k, &mut l_dyn, w, r0, &cav);
+                    for r in 0..len {
+                        for sl in 0..stride {
+                            let got = l[r * stride + sl];
+                            assert_eq!(got.to_bits(), l_dyn[r * stride + sl].to_bits());
+                            if r < r0 {
+                                assert!(got.is_nan(), "row {r} below r0 {r0} written");
+                                continue;
+                            }
+                            let c = (r + sl) as isize - w as isize;
+                            let expect = if sl == w {
+                                k[r * stride + sl]
+                            } else if c < 0 || cav[r] || cav[c as usize] {
+                                0.0
+                            } else {
+                                k[r * stride + sl]
+                            };
+                            assert_eq!(got.to_bits(), expect.to_bits(), "w {w} row {r} slot {sl}");
+                        }
+                    }
+                }
+            }
+        }
+    }
+
     #[test]
     fn every_width_instance_is_bit_for_bit_the_run_time_path() {
         for w in 1..=50usize {

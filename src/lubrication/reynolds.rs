@@ -33,8 +33,7 @@
 
 use std::sync::Arc;
 
-use super::band::{band_cholesky, band_residual_rows, band_solve, max_abs};
-use super::cpu::with_avx2_twin;
+use super::band::{band_cholesky, band_residual_rows, band_solve, masked_rows, max_abs};
 use super::mesh::{gauss_points, shape, shape_derivatives, Mesh, NO_DOF};
 use super::reynolds_sparse::SparseSystem;
 use crate::skirt::SkirtError;
@@ -429,43 +428,6 @@ struct BandSystem {
     lambda: Vec<f64>,
     cavitated: Vec<bool>,
     next: Vec<bool>,
-}
-
-with_avx2_twin! {
-    /// Rows `r0..` of the cavitation-modified K into `l` (band rows, stride w + 1): the
-    /// rows and columns of cavitated unknowns become identity coupling (the diagonal
-    /// kept, the off-diagonals +0.0).
-    fn masked_rows / masked_rows_avx2(k: &[f64], l: &mut [f64], w: usize, r0: usize, cav: &[bool]) {
-        let stride = w + 1;
-        // Cavitated unknowns among the columns r − w..r of row r (a sliding count).
-        let mut window = cav[r0.saturating_sub(w)..r0.min(cav.len())]
-            .iter()
-            .filter(|&&c| c)
-            .count();
-        for r in r0..cav.len() {
-            let (src, dst) = (&k[r * stride..][..stride], &mut l[r * stride..][..stride]);
-            let lo = r.saturating_sub(w);
-            let s0 = w + lo - r;
-            if cav[r] {
-                dst.fill(0.0);
-                dst[w] = src[w];
-            } else if window == 0 {
-                dst[..s0].fill(0.0);
-                dst[s0..].copy_from_slice(&src[s0..]);
-            } else {
-                dst[..s0].fill(0.0);
-                // Columns of cavitated nodes become +0.0: a bit mask, no branch.
-                for ((d, &v), &cc) in dst[s0..w].iter_mut().zip(&src[s0..w]).zip(&cav[lo..r]) {
-                    *d = f64::from_bits(v.to_bits() & (cc as u64).wrapping_sub(1));
-                }
-                dst[w] = src[w];
-            }
-            window += usize::from(cav[r]);
-            if r >= w {
-                window -= usize::from(cav[r - w]);
-            }
-        }
-    }
 }
 
 /// A value [`Gather`] sums: one f64, or four lanes added lane by lane.
