@@ -868,24 +868,23 @@ impl BandSystem {
                         &self.p[rows.clone()],
                         &self.b[rows.clone()],
                         &self.cavitated[rows.clone()],
-                        &mut self.lambda[rows],
+                        &mut self.lambda[rows.clone()],
                     );
                 }
-                for r in 0..blk.len {
-                    let i = blk.start + r;
-                    let next = cavitated_next(
-                        self.cavitated[i],
-                        self.p[i],
-                        self.lambda[i],
-                        p_tol,
-                        lambda_tol,
-                    );
-                    self.next[i] = next;
-                    if next != self.cavitated[i] {
-                        changed = true;
-                        from[bi] = from[bi].min(r);
+                // The block's slices bound once (no per-row reloads and bounds checks).
+                let (cav, p) = (&self.cavitated[rows.clone()], &self.p[rows.clone()]);
+                let (lambda, next) = (&self.lambda[rows.clone()], &mut self.next[rows]);
+                let mut first = blk.len;
+                let unknowns = cav.iter().zip(p).zip(lambda).zip(next.iter_mut());
+                for (r, (((&c, &pi), &li), nx)) in unknowns.enumerate() {
+                    let n = cavitated_next(c, pi, li, p_tol, lambda_tol);
+                    *nx = n;
+                    if n != c {
+                        first = first.min(r);
                     }
                 }
+                from[bi] = first;
+                changed |= first < blk.len;
             }
             if !changed {
                 break;
