@@ -452,10 +452,12 @@ impl FlowFactorTable {
         let k = usize::from(h >= RANGE_ENDS[0]) + usize::from(h >= RANGE_ENDS[1]);
         let r = &TABLE_RANGES[k];
         let t = (h - r.start) * r.inv_step;
-        // 0 ≤ t ≤ count here (h ≥ the range's start, finite): the signed conversion is
-        // exact and one instruction, where `as usize` from f64 costs a compare and
-        // select on x86-64 (a quarter of the film set-up's time in the profile)
-        let i = (t as i64 as usize).min(r.count - 1);
+        // h is finite and below TABLE_H_MAX here, so |t| < 1e4: the truncation to i64
+        // is exact and needs none of the saturating conversion's range and NaN checks
+        // (two compares and branches per point), and `as usize` from f64 would add a
+        // compare and select on x86-64 (once a quarter of the film set-up's time).
+        // SAFETY: t is finite and within i64's range (above).
+        let i = (unsafe { t.to_int_unchecked::<i64>() } as usize).min(r.count - 1);
         Some((RANGE_FIRSTS[k] + i, t - i as f64, r.inv_step))
     }
 
