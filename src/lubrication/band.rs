@@ -332,7 +332,36 @@ fn solve_w<const W: usize>(l: &[f64], inv_diag: &[f64], width: usize, x: &mut [f
         *v *= inv;
     }
     let mut xr = x[len - 1];
-    for r in (1..len).rev() {
+    let mut r_end = len;
+    if W != 0 && len > W {
+        // The w partial sums that row r updates, x[r − w..r − 1], held in registers
+        // from row to row (each row updates them, finalises the last and shifts one in
+        // from memory): the same operations on each as the loop below, but updating
+        // them in memory stored vectors that the next row loaded one element shifted,
+        // and such loads cannot be forwarded from the stores (a stall per row).
+        let mut acc = [0.0f64; W];
+        let r_top = len - 1;
+        acc.copy_from_slice(&x[r_top - W..r_top]);
+        for r in (W..len).rev() {
+            let row = &l[r * stride..r * stride + W];
+            let next = acc[W - 1] - row[W - 1] * xr;
+            for k in 0..W - 1 {
+                acc[k] -= row[k] * xr;
+            }
+            x[r - 1] = next;
+            xr = next;
+            if r > W {
+                for k in (1..W).rev() {
+                    acc[k] = acc[k - 1];
+                }
+                acc[0] = x[r - 1 - W];
+            }
+        }
+        // rows W − 1..1 go on in memory: their partial sums back into x[0..W − 1]
+        x[..W - 1].copy_from_slice(&acc[..W - 1]);
+        r_end = W;
+    }
+    for r in (1..r_end).rev() {
         let row = &l[r * stride..r * stride + w];
         let m = w.min(r);
         let next = x[r - 1] - row[w - 1] * xr;
