@@ -1,6 +1,7 @@
-//! Banded Cholesky kernels of the Reynolds solve ([`super::reynolds`]): factorisation,
-//! triangular solves and the residual of one band block, stored by rows (stride w + 1,
-//! the diagonal last; slot s of row r is column r − w + s).
+//! Banded Cholesky kernels of the Reynolds solve ([`super::reynolds`]): the
+//! cavitation-masked copy of K, factorisation, triangular solves and the residual of one
+//! band block, stored by rows (stride w + 1, the diagonal last; slot s of row r is column
+//! r − w + s).
 //!
 //! Each kernel has one body written for a half-bandwidth known at compile time, so the
 //! loops of full-width columns and rows unroll into straight-line code (issue 12): the
