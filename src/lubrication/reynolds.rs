@@ -404,10 +404,10 @@ struct BandSystem {
     /// The same for the right-hand sides: unknown r and index 4 e + a of element e's
     /// node a.
     rhs_gather: Gather,
-    /// Element matrices (10 per element, then one zero, the padding's source).
+    /// Element matrices (10 per element).
     k_element: Vec<f64>,
     /// Element right-hand sides b0, b_top, b_bottom (and a zero lane) of each element
-    /// node (4 per element, then one zero).
+    /// node (4 per element).
     rhs_element: Vec<[f64; 4]>,
     /// Assembled K, lower band (unmodified by cavitation); entries no element reaches
     /// stay zero.
@@ -452,44 +452,51 @@ impl Summand for [f64; 4] {
     }
 }
 
-/// For each of a list of targets, the sources summed into it, in a fixed order, padded
-/// with the index of a zero to a common count (`stride`; 4 on a tensor grid, where a node
-/// is in at most four elements), so the sums have fixed trip counts. Assembly by gather
-/// instead of by scatter: no element's additions wait for the previous element's
-/// stores, and each target is written once. The sources are listed in element order,
-/// so each sum is the one the scatter formed, bit for bit.
+/// For each of a list of targets, the sources summed into it, in a fixed order, the
+/// targets grouped by their number of sources (on a tensor grid 1, 2 or 4: a node is in
+/// at most four elements), so each group's sums have a fixed trip count and no padding.
+/// Assembly by gather instead of by scatter: no element's additions wait for the
+/// previous element's stores, and each target is written once. The sources are listed
+/// in element order, so each sum is the one the scatter formed, bit for bit.
 #[derive(Debug, Clone)]
 struct Gather {
-    targets: Arc<[u32]>,
-    sources: Arc<[u32]>,
-    stride: usize,
+    groups: Arc<[GatherGroup]>,
     /// 1 + the largest target and source (the lengths the sums need).
     target_len: usize,
     source_len: usize,
 }
 
+/// The targets of a [`Gather`] with `count` sources each, and their sources (`count`
+/// per target, in order).
+#[derive(Debug, Clone)]
+struct GatherGroup {
+    count: usize,
+    targets: Vec<u32>,
+    sources: Vec<u32>,
+}
+
 impl Gather {
-    /// From (target, source) pairs in the order of summation; `zero` is the padding
-    /// source.
-    fn new(pairs: &[(u32, u32)], zero: u32) -> Self {
+    /// From (target, source) pairs in the order of summation.
+    fn new(pairs: &[(u32, u32)]) -> Self {
         let mut lists: std::collections::BTreeMap<u32, Vec<u32>> = Default::default();
         for &(t, src) in pairs {
             lists.entry(t).or_default().push(src);
         }
-        let stride = lists.values().map(Vec::len).max().unwrap_or(0);
-        let mut sources = Vec::with_capacity(lists.len() * stride);
-        for list in lists.values() {
-            sources.extend_from_slice(list);
-            sources.extend(std::iter::repeat_n(zero, stride - list.len()));
+        let mut groups: std::collections::BTreeMap<usize, GatherGroup> = Default::default();
+        for (&t, list) in &lists {
+            let g = groups.entry(list.len()).or_insert_with(|| GatherGroup {
+                count: list.len(),
+                targets: Vec::new(),
+                sources: Vec::new(),
+            });
+            g.targets.push(t);
+            g.sources.extend_from_slice(list);
         }
-        let len = |v: &[u32]| v.iter().max().map_or(0, |&m| m as usize + 1);
-        let targets: Arc<[u32]> = lists.keys().copied().collect();
+        let len = |v: &mut dyn Iterator<Item = u32>| v.max().map_or(0, |m| m as usize + 1);
         Self {
-            target_len: len(&targets),
-            source_len: len(&sources),
-            targets,
-            sources: sources.into(),
-            stride,
+            target_len: len(&mut lists.keys().copied()),
+            source_len: len(&mut lists.values().flatten().copied()),
+            groups: groups.into_values().collect(),
         }
     }
 
@@ -510,18 +517,26 @@ impl Gather {
     fn sum_lanes<const F: usize, T: Summand>(
         &self,
         values: &[T],
-        out: [&mut [f64]; F],
-        split: impl Fn(T) -> [f64; F],
+        mut out: [&mut [f64]; F],
+        split: impl Fn(T) -> [f64; F] + Copy,
     ) {
         let fits =
             values.len() >= self.source_len && out.iter().all(|o| o.len() >= self.target_len);
-        match (self.stride, fits) {
-            (4, true) => self.sum_fixed::<4, F, T>(values, out, split),
-            _ => self.sum_fixed::<0, F, T>(values, out, split),
+        for g in self.groups.iter() {
+            let out = out.each_mut().map(|o| &mut **o);
+            match (g.count, fits) {
+                (1, true) => g.sum_fixed::<1, F, T>(values, out, split),
+                (2, true) => g.sum_fixed::<2, F, T>(values, out, split),
+                (3, true) => g.sum_fixed::<3, F, T>(values, out, split),
+                (4, true) => g.sum_fixed::<4, F, T>(values, out, split),
+                _ => g.sum_fixed::<0, F, T>(values, out, split),
+            }
         }
     }
+}
 
-    /// `S` = 4: the stride known at compile time and, `values` and `out` checked long
+impl GatherGroup {
+    /// `S` ≠ 0: the count known at compile time and, `values` and `out` checked long
     /// enough against the largest source and target (by the caller), no bounds checks.
     #[inline(always)]
     fn sum_fixed<const S: usize, const F: usize, T: Summand>(
@@ -530,18 +545,18 @@ impl Gather {
         mut out: [&mut [f64]; F],
         split: impl Fn(T) -> [f64; F],
     ) {
-        let stride = if S == 0 { self.stride } else { S };
-        if stride == 0 {
+        let count = if S == 0 { self.count } else { S };
+        if count == 0 {
             return;
         }
-        for (&t, src) in self.targets.iter().zip(self.sources.chunks_exact(stride)) {
+        for (&t, src) in self.targets.iter().zip(self.sources.chunks_exact(count)) {
             let mut sum = T::ZERO;
-            for &j in &src[..stride] {
+            for &j in &src[..count] {
                 sum = sum.add(if S == 0 {
                     values[j as usize]
                 } else {
                     // SAFETY: S ≠ 0 only when values.len() ≥ source_len, 1 + the largest
-                    // source (`sum_lanes`).
+                    // source (`Gather::sum_lanes`).
                     unsafe { *values.get_unchecked(j as usize) }
                 });
             }
@@ -700,8 +715,8 @@ impl BandSystem {
             element_dofs.push(dofs);
             element_patch.push(el.patch as u32);
         }
-        let k_gather = Gather::new(&k_pairs, 10 * ne as u32);
-        let rhs_gather = Gather::new(&rhs_pairs, 4 * ne as u32);
+        let k_gather = Gather::new(&k_pairs);
+        let rhs_gather = Gather::new(&rhs_pairs);
         let tables: Vec<PatchTables> = mesh
             .patches
             .iter()
@@ -717,8 +732,8 @@ impl BandSystem {
             tables: tables.into(),
             k_gather,
             rhs_gather,
-            k_element: vec![0.0; 10 * ne + 1],
-            rhs_element: vec![[0.0; 4]; 4 * ne + 1],
+            k_element: vec![0.0; 10 * ne],
+            rhs_element: vec![[0.0; 4]; 4 * ne],
             k_band: vec![0.0; base],
             l_band: vec![0.0; base],
             inv_diag: vec![0.0; n],
@@ -788,7 +803,7 @@ impl BandSystem {
     fn assemble_body(&mut self, g: &GaussInputs) {
         let ne = self.element_patch.len();
         let q = 4 * ne;
-        // Element by element into the element buffers (their last, zero entry untouched).
+        // Element by element into the element buffers.
         let elements = self.element_patch[..ne]
             .iter()
             .zip(self.k_element.chunks_exact_mut(10))
