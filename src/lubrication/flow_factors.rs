@@ -533,6 +533,51 @@ impl FlowFactorTable {
             .map_or((usize::MAX, 0.0), |(i, t, _)| (i, t))
     }
 
+    /// [`Self::interval`] of every H in `h_ratio` at once: `index[j]` its interval
+    /// (`u32::MAX` above the table) and `local[j]` its t, bit for bit `interval`'s. The
+    /// same steps written as selects, with no early return, so a pass over a chunk
+    /// compiles to vector code where the CPU has it.
+    #[inline(always)]
+    pub fn intervals<const N: usize>(
+        &self,
+        h_ratio: &[f64; N],
+        index: &mut [u32; N],
+        local: &mut [f64; N],
+    ) {
+        const { assert!(TABLE_RANGES[0].count == 256 && TABLE_RANGES[1].count == 256) };
+        const { assert!(TABLE_RANGES[2].count == 256 && RANGE_FIRSTS[2] < u32::MAX as usize) };
+        let [r0, r1, r2] = &TABLE_RANGES;
+        for j in 0..N {
+            let h = h_ratio[j].max(H_FLOOR);
+            let (up0, up1) = (h >= RANGE_ENDS[0], h >= RANGE_ENDS[1]);
+            let pick = |a: f64, b: f64, c: f64| {
+                if up1 {
+                    c
+                } else if up0 {
+                    b
+                } else {
+                    a
+                }
+            };
+            let start = pick(r0.start, r1.start, r2.start);
+            let inv_step = pick(r0.inv_step, r1.inv_step, r2.inv_step);
+            let first = if up1 {
+                RANGE_FIRSTS[2] as u32
+            } else if up0 {
+                RANGE_FIRSTS[1] as u32
+            } else {
+                0
+            };
+            let inside = h < TABLE_H_MAX;
+            // 0 ≤ t < 256 · 16 inside; outside t is replaced by 0 before the conversion.
+            let t = if inside { (h - start) * inv_step } else { 0.0 };
+            // SAFETY: t is finite and in i32's range (above).
+            let i = unsafe { t.to_int_unchecked::<i32>() }.min(255);
+            index[j] = if inside { first + i as u32 } else { u32::MAX };
+            local[j] = if inside { t - f64::from(i) } else { 0.0 };
+        }
+    }
+
     /// The second half of [`Self::at`], from [`Self::interval`]`(h_ratio)`.
     #[inline(always)]
     pub fn at_located(&self, (i, t): (usize, f64), h_ratio: f64, vr_diff: f64) -> FlowFactors {
@@ -861,6 +906,7 @@ mod tests {
             }
         }
         let bits = |v: Option<(usize, f64, f64)>| v.map(|(i, t, s)| (i, t.to_bits(), s.to_bits()));
+        let hs_all = hs.clone();
         for h in hs {
             let h = h.max(H_FLOOR);
             assert_eq!(bits(table.locate(h)), bits(search(h)), "H = {h}");
@@ -868,6 +914,23 @@ mod tests {
         let (i, t) = table.interval(f64::NAN);
         assert_eq!((i, t.to_bits()), (0, 0.0f64.to_bits()));
         assert_eq!(table.interval(400.0).0, usize::MAX);
+        // The chunk search: `interval`'s index and t at every H above, in chunks of 8.
+        for chunk in hs_all.chunks(8) {
+            let mut h = [0.0; 8];
+            h[..chunk.len()].copy_from_slice(chunk);
+            let (mut index, mut local) = ([0u32; 8], [0.0f64; 8]);
+            table.intervals(&h, &mut index, &mut local);
+            for j in 0..8 {
+                let (i, t) = table.interval(h[j]);
+                let i = if i == usize::MAX { u32::MAX } else { i as u32 };
+                assert_eq!(
+                    (index[j], local[j].to_bits()),
+                    (i, t.to_bits()),
+                    "H = {}",
+                    h[j]
+                );
+            }
+        }
     }
 
     #[test]

@@ -1018,15 +1018,15 @@ impl FilmSolver {
             let mut f52 = [0.0f64; GAUSS_CHUNK];
             // The table intervals first, then the cubics (two short chains per point
             // instead of one long one, so more points are in flight).
-            let mut interval = [(0usize, 0.0f64); GAUSS_CHUNK];
+            let mut index = [0u32; GAUSS_CHUNK];
+            let mut local = [0.0f64; GAUSS_CHUNK];
             if REYNOLDS {
-                for j in 0..m {
-                    interval[j] = table.interval(ratio[j]);
-                }
+                // the whole chunk (points past m are zeros, harmless), in vector code
+                table.intervals(&ratio, &mut index, &mut local);
             }
             for j in 0..m {
                 let ff = if REYNOLDS {
-                    table.at_located(interval[j], ratio[j], vr_diff)
+                    table.at_located((index[j] as usize, local[j]), ratio[j], vr_diff)
                 } else {
                     table.shear_factors(ratio[j], vr_diff)
                 };
