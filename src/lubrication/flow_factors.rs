@@ -319,6 +319,45 @@ const RANGE_FIRSTS: [usize; 3] = [
 /// closed forms.
 pub const TABLE_H_MAX: f64 = 336.5;
 
+/// The table search of every lookup, written as selects (no branch, so it also runs as
+/// vector code over many points): for H [1] (below [`H_FLOOR`] taken as it), whether H
+/// is inside the table (below [`TABLE_H_MAX`]; false for NaN), its interval index,
+/// local t ∈ [0, 1] and 1/ΔH (outside, t is 0 and the index means nothing).
+#[inline(always)]
+fn search(h: f64) -> (bool, u32, f64, f64) {
+    const { assert!(TABLE_RANGES[0].count == 256 && TABLE_RANGES[1].count == 256) };
+    const { assert!(TABLE_RANGES[2].count == 256 && RANGE_FIRSTS[2] < u32::MAX as usize) };
+    let [r0, r1, r2] = &TABLE_RANGES;
+    let inside = h < TABLE_H_MAX;
+    let h = h.max(H_FLOOR);
+    // The range by comparisons with its ends (exact binary fractions).
+    let (up0, up1) = (h >= RANGE_ENDS[0], h >= RANGE_ENDS[1]);
+    let pick = |a: f64, b: f64, c: f64| {
+        if up1 {
+            c
+        } else if up0 {
+            b
+        } else {
+            a
+        }
+    };
+    let start = pick(r0.start, r1.start, r2.start);
+    let inv_step = pick(r0.inv_step, r1.inv_step, r2.inv_step);
+    let first = if up1 {
+        RANGE_FIRSTS[2] as u32
+    } else if up0 {
+        RANGE_FIRSTS[1] as u32
+    } else {
+        0
+    };
+    // 0 ≤ t < 256 · 16 inside; outside t is replaced by 0 before the conversion, so the
+    // truncation needs none of the saturating conversion's range and NaN checks.
+    let t = if inside { (h - start) * inv_step } else { 0.0 };
+    // SAFETY: t is finite and in i32's range (above).
+    let i = unsafe { t.to_int_unchecked::<i32>() }.min(255);
+    (inside, first + i as u32, t - f64::from(i), inv_step)
+}
+
 /// Factors per table interval (φx, Φs, φc, φf, fit of φfs, φfp).
 const TABLE_FACTORS: usize = 6;
 
@@ -445,20 +484,8 @@ impl FlowFactorTable {
     /// None above [`TABLE_H_MAX`] (and for NaN).
     #[inline(always)]
     fn locate(&self, h: f64) -> Option<(usize, f64, f64)> {
-        if h.is_nan() || h >= TABLE_H_MAX {
-            return None;
-        }
-        // Branch-free range choice (the ranges' ends are exact binary fractions).
-        let k = usize::from(h >= RANGE_ENDS[0]) + usize::from(h >= RANGE_ENDS[1]);
-        let r = &TABLE_RANGES[k];
-        let t = (h - r.start) * r.inv_step;
-        // h is finite and below TABLE_H_MAX here, so |t| < 1e4: the truncation to i64
-        // is exact and needs none of the saturating conversion's range and NaN checks
-        // (two compares and branches per point), and `as usize` from f64 would add a
-        // compare and select on x86-64 (once a quarter of the film set-up's time).
-        // SAFETY: t is finite and within i64's range (above).
-        let i = (unsafe { t.to_int_unchecked::<i64>() } as usize).min(r.count - 1);
-        Some((RANGE_FIRSTS[k] + i, t - i as f64, r.inv_step))
+        let (inside, i, t, inv_step) = search(h);
+        inside.then_some((i as usize, t, inv_step))
     }
 
     /// The pressure-flow factor φx alone at `h_ratio` [1]: bit for bit
@@ -535,8 +562,8 @@ impl FlowFactorTable {
 
     /// [`Self::interval`] of every H in `h_ratio` at once: `index[j]` its interval
     /// (`u32::MAX` above the table) and `local[j]` its t, bit for bit `interval`'s. The
-    /// same steps written as selects, with no early return, so a pass over a chunk
-    /// compiles to vector code where the CPU has it.
+    /// search is all selects ([`search`]) and the loop has no early return, so a pass
+    /// over a chunk compiles to vector code where the CPU has it.
     #[inline(always)]
     pub fn intervals<const N: usize>(
         &self,
@@ -544,37 +571,10 @@ impl FlowFactorTable {
         index: &mut [u32; N],
         local: &mut [f64; N],
     ) {
-        const { assert!(TABLE_RANGES[0].count == 256 && TABLE_RANGES[1].count == 256) };
-        const { assert!(TABLE_RANGES[2].count == 256 && RANGE_FIRSTS[2] < u32::MAX as usize) };
-        let [r0, r1, r2] = &TABLE_RANGES;
         for j in 0..N {
-            let h = h_ratio[j].max(H_FLOOR);
-            let (up0, up1) = (h >= RANGE_ENDS[0], h >= RANGE_ENDS[1]);
-            let pick = |a: f64, b: f64, c: f64| {
-                if up1 {
-                    c
-                } else if up0 {
-                    b
-                } else {
-                    a
-                }
-            };
-            let start = pick(r0.start, r1.start, r2.start);
-            let inv_step = pick(r0.inv_step, r1.inv_step, r2.inv_step);
-            let first = if up1 {
-                RANGE_FIRSTS[2] as u32
-            } else if up0 {
-                RANGE_FIRSTS[1] as u32
-            } else {
-                0
-            };
-            let inside = h < TABLE_H_MAX;
-            // 0 ≤ t < 256 · 16 inside; outside t is replaced by 0 before the conversion.
-            let t = if inside { (h - start) * inv_step } else { 0.0 };
-            // SAFETY: t is finite and in i32's range (above).
-            let i = unsafe { t.to_int_unchecked::<i32>() }.min(255);
-            index[j] = if inside { first + i as u32 } else { u32::MAX };
-            local[j] = if inside { t - f64::from(i) } else { 0.0 };
+            let (inside, i, t, _) = search(h_ratio[j].max(H_FLOOR));
+            index[j] = if inside { i } else { u32::MAX };
+            local[j] = if inside { t } else { 0.0 };
         }
     }
 
