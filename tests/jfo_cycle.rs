@@ -199,7 +199,10 @@ fn the_mass_conserving_film_balances_mass_on_every_step_and_over_the_cycle() {
 /// outputs' load was carried to the accepted state (`multibody::integrator`'s module
 /// docs); session 11 moved them by round-off only (at most 1e-9 relative: the banded
 /// LDLᵀ, load sums in lanes, the Newton matrix's Schur complement, the dynamics' reduced
-/// system; docs/architecture.md).
+/// system; docs/architecture.md). Those are the figures of the baseline kernels; a CPU
+/// with AVX2 and FMA runs the kernels with fused multiply-adds, whose figures (session
+/// 13) differ from them by round-off (at most 2e-9 relative, 3e-11 in the first two) and
+/// are pinned as well (`piston_lubrication::lubrication::fused_kernels`).
 /// Against the binary built from main before the
 /// mass-conserving film was wired (0054d65) they move by at most issue 12's 0.05 % in
 /// friction power loss and peak sideForce, and by less than 0.1 % in the rest: that
@@ -216,12 +219,15 @@ fn reynolds_mode_stays_within_0_05_percent_of_main_and_is_pinned_bit_for_bit() {
     };
     let r = run_to_periodic(&p, &GasForce::reference(&p), &options, |_, _, _| {}).unwrap();
     let s = &r.summary;
-    // (name, value, session 11 pin, main at 0054d65, relative bound against main)
-    for (name, got, pin, main, bound) in [
+    let fused = piston_lubrication::lubrication::fused_kernels();
+    // (name, value, session 11 pin, session 13 pin with fused multiply-adds, main at
+    // 0054d65, relative bound against main)
+    for (name, got, pin, pin_fused, main, bound) in [
         (
             "frictionPowerLossW",
             s.friction_power_loss_w,
             "170.62253766696804",
+            "170.62253766682537",
             "170.62408713090895",
             5e-4,
         ),
@@ -229,6 +235,7 @@ fn reynolds_mode_stays_within_0_05_percent_of_main_and_is_pinned_bit_for_bit() {
             "peakSideForceN",
             s.peak_side_force_n,
             "6903.121811215753",
+            "6903.12181135013",
             "6903.534719175992",
             5e-4,
         ),
@@ -236,6 +243,7 @@ fn reynolds_mode_stays_within_0_05_percent_of_main_and_is_pinned_bit_for_bit() {
             "minFilmThicknessM",
             s.min_film_thickness_m,
             "2.4997555534806963e-5",
+            "2.4997555534969824e-5",
             "0.000024997571788982706",
             1e-3,
         ),
@@ -243,6 +251,7 @@ fn reynolds_mode_stays_within_0_05_percent_of_main_and_is_pinned_bit_for_bit() {
             "peakLateralKineticEnergyJ",
             s.peak_lateral_kinetic_energy_j,
             "5.116799087808159e-5",
+            "5.1167990876939e-5",
             "0.00005116873905910472",
             1e-3,
         ),
@@ -250,6 +259,7 @@ fn reynolds_mode_stays_within_0_05_percent_of_main_and_is_pinned_bit_for_bit() {
             "peakFilmPressurePa",
             s.peak_film_pressure_pa,
             "2190928.681130869",
+            "2190928.684982377",
             "2190450.503521636",
             1e-3,
         ),
@@ -257,11 +267,12 @@ fn reynolds_mode_stays_within_0_05_percent_of_main_and_is_pinned_bit_for_bit() {
             "lastCycleChangeM",
             s.last_cycle_change_m,
             "2.7111698544732304e-5",
+            "2.7111698544591625e-5",
             "0.000027112533294552647",
             1e-3,
         ),
     ] {
-        let pin: f64 = pin.parse().unwrap();
+        let pin: f64 = if fused { pin_fused } else { pin }.parse().unwrap();
         let main: f64 = main.parse().unwrap();
         let rel = (got - main).abs() / main.abs();
         assert!(

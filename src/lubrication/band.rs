@@ -12,34 +12,41 @@
 //! against it). Each public kernel also has an AVX2 instance chosen at run time
 //! ([`super::cpu`]), again bit for bit the baseline one.
 
-use super::cpu::with_avx2_twin;
+use super::cpu::{madd, with_avx2_twin};
 
 /// Σ a_k b_k over `a` (and the same length of `b`), in four interleaved partial sums (a
-/// fixed order, so results are reproducible; the lanes break the add latency chain).
+/// fixed order, so results are reproducible; the lanes break the add latency chain),
+/// with separate multiplies and adds (for code outside the kernels' instances).
 #[inline(always)]
 pub(super) fn dot(a: &[f64], b: &[f64]) -> f64 {
+    dot_f::<false>(a, b)
+}
+
+/// [`dot`] with each multiply-add fused when `F` ([`madd`]): the same lanes and order.
+#[inline(always)]
+pub(super) fn dot_f<const F: bool>(a: &[f64], b: &[f64]) -> f64 {
     let n = a.len();
     let b = &b[..n];
     let mut acc = [0.0f64; 4];
     let mut k = 0;
     while k + 4 <= n {
-        acc[0] += a[k] * b[k];
-        acc[1] += a[k + 1] * b[k + 1];
-        acc[2] += a[k + 2] * b[k + 2];
-        acc[3] += a[k + 3] * b[k + 3];
+        acc[0] = madd::<F>(a[k], b[k], acc[0]);
+        acc[1] = madd::<F>(a[k + 1], b[k + 1], acc[1]);
+        acc[2] = madd::<F>(a[k + 2], b[k + 2], acc[2]);
+        acc[3] = madd::<F>(a[k + 3], b[k + 3], acc[3]);
         k += 4;
     }
     // The remainder k = 4q + j goes to lane j, spelt out: an array indexed by k & 3
     // kept the lanes in memory (the same sums in the same order).
     let rest = n - k;
     if rest > 0 {
-        acc[0] += a[k] * b[k];
+        acc[0] = madd::<F>(a[k], b[k], acc[0]);
     }
     if rest > 1 {
-        acc[1] += a[k + 1] * b[k + 1];
+        acc[1] = madd::<F>(a[k + 1], b[k + 1], acc[1]);
     }
     if rest > 2 {
-        acc[2] += a[k + 2] * b[k + 2];
+        acc[2] = madd::<F>(a[k + 2], b[k + 2], acc[2]);
     }
     (acc[0] + acc[1]) + (acc[2] + acc[3])
 }
@@ -79,26 +86,26 @@ impl<const W: usize> Width<W> {
 
 /// Calls `$f::<W>` for the specialised widths, `$f::<0>` (run-time width) otherwise.
 macro_rules! dispatch_width {
-    ($w:expr, $f:ident($($arg:expr),*)) => {
+    ($w:expr, $fused:expr, $f:ident($($arg:expr),*)) => {
         match $w {
-            4 => $f::<4>($($arg),*),
-            5 => $f::<5>($($arg),*),
-            6 => $f::<6>($($arg),*),
-            7 => $f::<7>($($arg),*),
-            8 => $f::<8>($($arg),*),
-            9 => $f::<9>($($arg),*),
-            10 => $f::<10>($($arg),*),
-            11 => $f::<11>($($arg),*),
-            12 => $f::<12>($($arg),*),
-            13 => $f::<13>($($arg),*),
-            14 => $f::<14>($($arg),*),
-            15 => $f::<15>($($arg),*),
-            16 => $f::<16>($($arg),*),
-            20 => $f::<20>($($arg),*),
-            24 => $f::<24>($($arg),*),
-            32 => $f::<32>($($arg),*),
-            48 => $f::<48>($($arg),*),
-            _ => $f::<0>($($arg),*),
+            4 => $f::<4, $fused>($($arg),*),
+            5 => $f::<5, $fused>($($arg),*),
+            6 => $f::<6, $fused>($($arg),*),
+            7 => $f::<7, $fused>($($arg),*),
+            8 => $f::<8, $fused>($($arg),*),
+            9 => $f::<9, $fused>($($arg),*),
+            10 => $f::<10, $fused>($($arg),*),
+            11 => $f::<11, $fused>($($arg),*),
+            12 => $f::<12, $fused>($($arg),*),
+            13 => $f::<13, $fused>($($arg),*),
+            14 => $f::<14, $fused>($($arg),*),
+            15 => $f::<15, $fused>($($arg),*),
+            16 => $f::<16, $fused>($($arg),*),
+            20 => $f::<20, $fused>($($arg),*),
+            24 => $f::<24, $fused>($($arg),*),
+            32 => $f::<32, $fused>($($arg),*),
+            48 => $f::<48, $fused>($($arg),*),
+            _ => $f::<0, $fused>($($arg),*),
         }
     };
 }
@@ -126,14 +133,14 @@ with_avx2_twin! {
         col: &mut [f64],
         identity: &[bool],
     ) -> bool {
-        dispatch_width!(width, cholesky_w(l, inv_diag, width, from, col, identity))
+        dispatch_width!(width, FUSED, cholesky_w(l, inv_diag, width, from, col, identity))
     }
 }
 
 /// [`band_cholesky`] with the same steps run at the run-time width only (the reference
-/// of the width-specialised instances).
+/// of the width-specialised instances), fused when `F`.
 #[cfg(test)]
-pub(super) fn band_cholesky_dyn(
+pub(super) fn band_cholesky_dyn<const F: bool>(
     l: &mut [f64],
     inv_diag: &mut [f64],
     width: usize,
@@ -141,11 +148,29 @@ pub(super) fn band_cholesky_dyn(
     col: &mut [f64],
     identity: &[bool],
 ) -> bool {
-    cholesky_w::<0>(l, inv_diag, width, from, col, identity)
+    cholesky_w::<0, F>(l, inv_diag, width, from, col, identity)
+}
+
+/// The width-specialised [`band_cholesky`] for the baseline ISA, fused when `F` (with
+/// `F` false, the baseline instance itself).
+#[cfg(test)]
+pub(super) fn band_cholesky_fixed<const F: bool>(
+    l: &mut [f64],
+    inv_diag: &mut [f64],
+    width: usize,
+    from: usize,
+    col: &mut [f64],
+    identity: &[bool],
+) -> bool {
+    dispatch_width!(
+        width,
+        F,
+        cholesky_w(l, inv_diag, width, from, col, identity)
+    )
 }
 
 #[inline(always)]
-fn cholesky_w<const W: usize>(
+fn cholesky_w<const W: usize, const F: bool>(
     l: &mut [f64],
     inv_diag: &mut [f64],
     width: usize,
@@ -184,7 +209,7 @@ fn cholesky_w<const W: usize>(
         }
         if m == w && first == 1 && w > 0 {
             // A full column, all of it recomputed: fixed trip counts.
-            carried = Some(full_column(
+            carried = Some(full_column::<F>(
                 &mut l[c * stride..(c + w + 1) * stride],
                 w,
                 inv,
@@ -207,7 +232,7 @@ fn cholesky_w<const W: usize>(
         }
         // Row c + i, columns c + 1..=c + i (slots w − i + 1..=w) −= L(c+i, c) D L(c+j, c).
         for i in first..=m {
-            trailing_row(&mut l[c * stride..], w, i, col);
+            trailing_row::<F>(&mut l[c * stride..], w, i, col);
         }
     }
     true
@@ -217,7 +242,13 @@ fn cholesky_w<const W: usize>(
 /// (c's own row first, w ≥ 1), the pivot already taken (`d` = D_cc, `inv` = 1/D_cc).
 /// Returns the next pivot, D_{c+1,c+1} (also stored).
 #[inline(always)]
-fn full_column(rows: &mut [f64], w: usize, inv: f64, d: f64, col: &mut [f64]) -> f64 {
+fn full_column<const F: bool>(
+    rows: &mut [f64],
+    w: usize,
+    inv: f64,
+    d: f64,
+    col: &mut [f64],
+) -> f64 {
     let stride = w + 1;
     let rows = &mut rows[..(w + 1) * stride];
     let col = &mut col[..w + 1];
@@ -225,7 +256,7 @@ fn full_column(rows: &mut [f64], w: usize, inv: f64, d: f64, col: &mut [f64]) ->
     // operations as `trailing_row` on it).
     let v1 = rows[stride + w - 1] * inv;
     let u1 = v1 * d;
-    let pivot = rows[stride + w] - v1 * u1;
+    let pivot = madd::<F>(-v1, u1, rows[stride + w]);
     rows[stride + w - 1] = v1;
     rows[stride + w] = pivot;
     col[1] = u1;
@@ -237,7 +268,7 @@ fn full_column(rows: &mut [f64], w: usize, inv: f64, d: f64, col: &mut [f64]) ->
     }
     if w > MAX_UNROLLED {
         for i in 2..=w {
-            trailing_row(rows, w, i, col);
+            trailing_row::<F>(rows, w, i, col);
         }
         return pivot;
     }
@@ -246,7 +277,7 @@ fn full_column(rows: &mut [f64], w: usize, inv: f64, d: f64, col: &mut [f64]) ->
         ($($i:literal)*) => {
             $(
                 if $i <= w {
-                    trailing_row_fixed::<$i>(rows, w, col);
+                    trailing_row_fixed::<$i, F>(rows, w, col);
                 }
             )*
         };
@@ -262,25 +293,25 @@ const MAX_UNROLLED: usize = 48;
 /// Row c + i of the trailing triangle −= L(c+i, c) · (D L)(c+1..=c+i, c) (slots
 /// w − i + 1..=w); `rows` starts at row c, `col[j]` = (D L)(c+j, c).
 #[inline(always)]
-fn trailing_row(rows: &mut [f64], w: usize, i: usize, col: &[f64]) {
+fn trailing_row<const F: bool>(rows: &mut [f64], w: usize, i: usize, col: &[f64]) {
     let r0 = i * (w + 1) + w - i;
-    let f = rows[r0];
+    let nf = -rows[r0];
     for (x, &y) in rows[r0 + 1..r0 + 1 + i].iter_mut().zip(&col[1..=i]) {
-        *x -= f * y;
+        *x = madd::<F>(nf, y, *x);
     }
 }
 
 /// [`trailing_row`] for a row length `I` known at compile time.
 #[inline(always)]
-fn trailing_row_fixed<const I: usize>(rows: &mut [f64], w: usize, col: &[f64]) {
+fn trailing_row_fixed<const I: usize, const F: bool>(rows: &mut [f64], w: usize, col: &[f64]) {
     let r0 = I * (w + 1) + w - I;
     // No test for f = 0 (a cavitated row): subtracting zeros is cheaper than a branch
     // the cavitation boundary makes unpredictable.
-    let f = rows[r0];
+    let nf = -rows[r0];
     let x = &mut rows[r0 + 1..r0 + 1 + I];
     let y = &col[1..=I];
     for j in 0..I {
-        x[j] -= f * y[j];
+        x[j] = madd::<F>(nf, y[j], x[j]);
     }
 }
 
@@ -292,18 +323,39 @@ with_avx2_twin! {
         width: usize,
         x: &mut [f64],
     ) {
-        dispatch_width!(width, solve_w(l, inv_diag, width, x))
+        dispatch_width!(width, FUSED, solve_w(l, inv_diag, width, x))
     }
 }
 
 /// [`band_solve`] at the run-time width only.
 #[cfg(test)]
-pub(super) fn band_solve_dyn(l: &[f64], inv_diag: &[f64], width: usize, x: &mut [f64]) {
-    solve_w::<0>(l, inv_diag, width, x)
+pub(super) fn band_solve_dyn<const F: bool>(
+    l: &[f64],
+    inv_diag: &[f64],
+    width: usize,
+    x: &mut [f64],
+) {
+    solve_w::<0, F>(l, inv_diag, width, x)
+}
+
+/// The width-specialised [`band_solve`] for the baseline ISA, fused when `F`.
+#[cfg(test)]
+pub(super) fn band_solve_fixed<const F: bool>(
+    l: &[f64],
+    inv_diag: &[f64],
+    width: usize,
+    x: &mut [f64],
+) {
+    dispatch_width!(width, F, solve_w(l, inv_diag, width, x))
 }
 
 #[inline(always)]
-fn solve_w<const W: usize>(l: &[f64], inv_diag: &[f64], width: usize, x: &mut [f64]) {
+fn solve_w<const W: usize, const F: bool>(
+    l: &[f64],
+    inv_diag: &[f64],
+    width: usize,
+    x: &mut [f64],
+) {
     let w = Width::<W>(width).get();
     let stride = w + 1;
     let len = inv_diag.len();
@@ -319,11 +371,11 @@ fn solve_w<const W: usize>(l: &[f64], inv_diag: &[f64], width: usize, x: &mut [f
     for r in 1..len {
         let row = &l[r * stride..r * stride + w];
         let s = if r >= w {
-            dot(&row[..w - 1], &x[r - w..r - 1])
+            dot_f::<F>(&row[..w - 1], &x[r - w..r - 1])
         } else {
-            dot(&row[w - r..w - 1], &x[..r - 1])
+            dot_f::<F>(&row[w - r..w - 1], &x[..r - 1])
         };
-        prev = (x[r] - s) - row[w - 1] * prev;
+        prev = madd::<F>(-row[w - 1], prev, x[r] - s);
         x[r] = prev;
     }
     // z = D⁻¹ y, then backward: Lᵀ x = z, column by column (row r of L is column r of
@@ -345,9 +397,10 @@ fn solve_w<const W: usize>(l: &[f64], inv_diag: &[f64], width: usize, x: &mut [f
         acc.copy_from_slice(&x[r_top - W..r_top]);
         for r in (W..len).rev() {
             let row = &l[r * stride..r * stride + W];
-            let next = acc[W - 1] - row[W - 1] * xr;
+            let nx = -xr;
+            let next = madd::<F>(row[W - 1], nx, acc[W - 1]);
             for k in 0..W - 1 {
-                acc[k] -= row[k] * xr;
+                acc[k] = madd::<F>(row[k], nx, acc[k]);
             }
             x[r - 1] = next;
             xr = next;
@@ -365,14 +418,15 @@ fn solve_w<const W: usize>(l: &[f64], inv_diag: &[f64], width: usize, x: &mut [f
     for r in (1..r_end).rev() {
         let row = &l[r * stride..r * stride + w];
         let m = w.min(r);
-        let next = x[r - 1] - row[w - 1] * xr;
+        let nx = -xr;
+        let next = madd::<F>(row[w - 1], nx, x[r - 1]);
         if m == w {
             for (y, a) in x[r - w..r - 1].iter_mut().zip(&row[..w - 1]) {
-                *y -= a * xr;
+                *y = madd::<F>(*a, nx, *y);
             }
         } else {
             for (y, a) in x[r - m..r - 1].iter_mut().zip(&row[w - m..w - 1]) {
-                *y -= a * xr;
+                *y = madd::<F>(*a, nx, *y);
             }
         }
         x[r - 1] = next;
@@ -395,12 +449,12 @@ with_avx2_twin! {
         rows: &[bool],
         out: &mut [f64],
     ) {
-        dispatch_width!(width, residual_rows_w(k, width, p, b, rows, out))
+        dispatch_width!(width, FUSED, residual_rows_w(k, width, p, b, rows, out))
     }
 }
 
 #[inline(always)]
-fn residual_rows_w<const W: usize>(
+fn residual_rows_w<const W: usize, const F: bool>(
     k: &[f64],
     width: usize,
     p: &[f64],
@@ -419,15 +473,15 @@ fn residual_rows_w<const W: usize>(
         let row = &k[r * stride..r * stride + stride];
         let mut s = -b[r];
         s += if r >= w {
-            dot(&row[..=w], &p[r - w..=r])
+            dot_f::<F>(&row[..=w], &p[r - w..=r])
         } else {
-            dot(&row[w - r..], &p[..=r])
+            dot_f::<F>(&row[w - r..], &p[..=r])
         };
         // Column r below the diagonal: slot w − (j − r) of the rows j after r.
         for j in r + 1..len.min(r + w + 1) {
             let pj = p[j];
             if pj != 0.0 {
-                s += k[j * stride + w - (j - r)] * pj;
+                s = madd::<F>(k[j * stride + w - (j - r)], pj, s);
             }
         }
         out[r] = s;
@@ -446,18 +500,37 @@ with_avx2_twin! {
         r0: usize,
         cav: &[bool],
     ) {
-        dispatch_width!(width, masked_rows_w(k, l, width, r0, cav))
+        dispatch_width!(width, FUSED, masked_rows_w(k, l, width, r0, cav))
     }
 }
 
 /// [`masked_rows`] at the run-time width only (the tests' reference).
 #[cfg(test)]
 pub(super) fn masked_rows_dyn(k: &[f64], l: &mut [f64], width: usize, r0: usize, cav: &[bool]) {
-    masked_rows_w::<0>(k, l, width, r0, cav)
+    masked_rows_w::<0, false>(k, l, width, r0, cav)
+}
+
+/// The width-specialised [`band_residual_rows`] for the baseline ISA, fused when `F`.
+#[cfg(test)]
+pub(super) fn band_residual_rows_fixed<const F: bool>(
+    k: &[f64],
+    width: usize,
+    p: &[f64],
+    b: &[f64],
+    rows: &[bool],
+    out: &mut [f64],
+) {
+    dispatch_width!(width, F, residual_rows_w(k, width, p, b, rows, out))
 }
 
 #[inline(always)]
-fn masked_rows_w<const W: usize>(k: &[f64], l: &mut [f64], width: usize, r0: usize, cav: &[bool]) {
+fn masked_rows_w<const W: usize, const _F: bool>(
+    k: &[f64],
+    l: &mut [f64],
+    width: usize,
+    r0: usize,
+    cav: &[bool],
+) {
     let w = Width::<W>(width).get();
     let stride = w + 1;
     let len = cav.len();
@@ -502,7 +575,13 @@ fn masked_rows_w<const W: usize>(k: &[f64], l: &mut [f64], width: usize, r0: usi
 /// λ = K p − b of the whole block, row by row with the mirrored part scattered (the
 /// reference of [`band_residual_rows`]).
 #[cfg(test)]
-pub(super) fn band_residual_dyn(k: &[f64], width: usize, p: &[f64], b: &[f64], out: &mut [f64]) {
+pub(super) fn band_residual_dyn<const F: bool>(
+    k: &[f64],
+    width: usize,
+    p: &[f64],
+    b: &[f64],
+    out: &mut [f64],
+) {
     let w = width;
     let stride = w + 1;
     let len = p.len();
@@ -515,17 +594,17 @@ pub(super) fn band_residual_dyn(k: &[f64], width: usize, p: &[f64], b: &[f64], o
         let pr = p[r];
         // Lower part and diagonal of row r, then the mirrored upper part of column r.
         if r >= w {
-            out[r] += dot(&row[..=w], &p[r - w..=r]);
+            out[r] += dot_f::<F>(&row[..=w], &p[r - w..=r]);
             if pr != 0.0 {
                 for (o, a) in out[r - w..r].iter_mut().zip(&row[..w]) {
-                    *o += a * pr;
+                    *o = madd::<F>(*a, pr, *o);
                 }
             }
         } else {
-            out[r] += dot(&row[w - r..], &p[..=r]);
+            out[r] += dot_f::<F>(&row[w - r..], &p[..=r]);
             if pr != 0.0 {
                 for (o, a) in out[..r].iter_mut().zip(&row[w - r..w]) {
-                    *o += a * pr;
+                    *o = madd::<F>(*a, pr, *o);
                 }
             }
         }
@@ -602,15 +681,37 @@ mod tests {
         }
     }
 
-    #[test]
-    fn every_width_instance_is_bit_for_bit_the_run_time_path() {
+    /// Every width's instance against the run-time path, both fused (`F`) or both not:
+    /// the baseline-ISA instances (`dispatched` false) or the ones this CPU runs.
+    fn check_every_width<const F: bool>(dispatched: bool) {
+        let chol = |l: &mut [f64], inv: &mut [f64], w, from, col: &mut [f64], id: &[bool]| {
+            if dispatched {
+                band_cholesky(l, inv, w, from, col, id)
+            } else {
+                band_cholesky_fixed::<F>(l, inv, w, from, col, id)
+            }
+        };
+        let solve = |l: &[f64], inv: &[f64], w, x: &mut [f64]| {
+            if dispatched {
+                band_solve(l, inv, w, x)
+            } else {
+                band_solve_fixed::<F>(l, inv, w, x)
+            }
+        };
+        let residual = |k: &[f64], w, p: &[f64], b: &[f64], rows: &[bool], out: &mut [f64]| {
+            if dispatched {
+                band_residual_rows(k, w, p, b, rows, out)
+            } else {
+                band_residual_rows_fixed::<F>(k, w, p, b, rows, out)
+            }
+        };
         for w in 1..=50usize {
             for len in [1, w.saturating_sub(1).max(1), w + 1, 3 * w + 5] {
                 let (k, identity) = band_matrix(len, w, (w * 1000 + len) as u64);
                 let mut col = vec![0.0; w + 1];
                 let mut l_ref = k.clone();
                 let mut inv_ref = vec![0.0; len];
-                assert!(band_cholesky_dyn(
+                assert!(band_cholesky_dyn::<F>(
                     &mut l_ref,
                     &mut inv_ref,
                     w,
@@ -620,7 +721,7 @@ mod tests {
                 ));
                 let mut l = k.clone();
                 let mut inv = vec![0.0; len];
-                assert!(band_cholesky(&mut l, &mut inv, w, 0, &mut col, &identity));
+                assert!(chol(&mut l, &mut inv, w, 0, &mut col, &identity));
                 assert!(l
                     .iter()
                     .zip(&l_ref)
@@ -634,7 +735,7 @@ mod tests {
                 let mut l_part = l_ref.clone();
                 l_part[from * (w + 1)..].copy_from_slice(&k[from * (w + 1)..]);
                 let mut inv_part = inv_ref.clone();
-                assert!(band_cholesky(
+                assert!(chol(
                     &mut l_part,
                     &mut inv_part,
                     w,
@@ -649,16 +750,16 @@ mod tests {
                 // Solve and residual: bit for bit, and the solve solves.
                 let b: Vec<f64> = (0..len).map(|i| (i as f64 * 0.37).sin()).collect();
                 let mut x_ref = b.clone();
-                band_solve_dyn(&l_ref, &inv_ref, w, &mut x_ref);
+                band_solve_dyn::<F>(&l_ref, &inv_ref, w, &mut x_ref);
                 let mut x = b.clone();
-                band_solve(&l, &inv, w, &mut x);
+                solve(&l, &inv, w, &mut x);
                 assert!(x
                     .iter()
                     .zip(&x_ref)
                     .all(|(a, b)| a.to_bits() == b.to_bits()));
                 let (mut res, mut res_ref) = (vec![0.0; len], vec![0.0; len]);
-                band_residual_rows(&k, w, &x, &b, &vec![true; len], &mut res);
-                band_residual_dyn(&k, w, &x, &b, &mut res_ref);
+                residual(&k, w, &x, &b, &vec![true; len], &mut res);
+                band_residual_dyn::<F>(&k, w, &x, &b, &mut res_ref);
                 assert!(res
                     .iter()
                     .zip(&res_ref)
@@ -672,8 +773,8 @@ mod tests {
                     }
                 }
                 let mut part = vec![f64::NAN; len];
-                band_residual_rows(&k, w, &x0, &b, &identity, &mut part);
-                band_residual_dyn(&k, w, &x0, &b, &mut res_ref);
+                residual(&k, w, &x0, &b, &identity, &mut part);
+                band_residual_dyn::<F>(&k, w, &x0, &b, &mut res_ref);
                 for r in 0..len {
                     if identity[r] {
                         assert_eq!(part[r].to_bits(), res_ref[r].to_bits(), "w {w} row {r}");
@@ -688,5 +789,65 @@ mod tests {
                 );
             }
         }
+    }
+
+    #[test]
+    fn every_width_instance_is_bit_for_bit_the_run_time_path() {
+        check_every_width::<false>(false);
+        check_every_width::<true>(false);
+    }
+
+    /// The instances this CPU runs (AVX2 + FMA where it has both, fused; else the
+    /// baseline) against the run-time path of the same arithmetic.
+    #[test]
+    fn the_instances_this_cpu_runs_are_bit_for_bit_the_run_time_path() {
+        if super::super::cpu::avx2_fma() {
+            check_every_width::<true>(true);
+        } else {
+            check_every_width::<false>(true);
+        }
+    }
+
+    /// Fused and separate multiply-adds agree to round-off (the factor, the solve).
+    #[test]
+    fn fused_and_separate_arithmetic_agree_to_round_off() {
+        // (w = 3: 0 of 17 values differ, w = 12: 8 of 53, w = 17: 18 of 73)
+        let mut moved = 0;
+        for w in [3usize, 12, 17] {
+            let len = 4 * w + 5;
+            let (k, identity) = band_matrix(len, w, 99 + w as u64);
+            let b: Vec<f64> = (0..len).map(|i| (i as f64 * 0.37).sin()).collect();
+            let mut col = vec![0.0; w + 1];
+            let mut solved = |fused: bool| {
+                let (mut l, mut inv, mut x) = (k.clone(), vec![0.0; len], b.clone());
+                if fused {
+                    assert!(band_cholesky_fixed::<true>(
+                        &mut l, &mut inv, w, 0, &mut col, &identity
+                    ));
+                    band_solve_fixed::<true>(&l, &inv, w, &mut x);
+                } else {
+                    assert!(band_cholesky_fixed::<false>(
+                        &mut l, &mut inv, w, 0, &mut col, &identity
+                    ));
+                    band_solve_fixed::<false>(&l, &inv, w, &mut x);
+                }
+                x
+            };
+            let (xf, xs) = (solved(true), solved(false));
+            let scale = xs.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            let differ = xf
+                .iter()
+                .zip(&xs)
+                .filter(|(a, b)| a.to_bits() != b.to_bits())
+                .count();
+            moved += differ;
+            for (a, b) in xf.iter().zip(&xs) {
+                assert!((a - b).abs() <= 1e-13 * scale, "w {w}: {a} vs {b}");
+            }
+        }
+        assert!(
+            moved > 0,
+            "fused and separate gave the same bits everywhere"
+        );
     }
 }

@@ -14,7 +14,8 @@
 //! - Friction moment: the axial force acts at x_rel = R cos α − C_p from the pin, so
 //!   dM = (R cos α − C_p) dF_y.
 
-use super::band::dot;
+use super::band::dot_f;
+use super::cpu::madd;
 use super::cpu::with_avx2_twin;
 use super::mesh::{Mesh, NO_DOF};
 use super::reynolds::ReynoldsSystem;
@@ -99,8 +100,8 @@ with_avx2_twin! {
         // chain of dependent additions): four over the nodes, one per Gauss point of an
         // element over the elements.
         for (load, p) in out.iter_mut().zip(fields.iter()) {
-            load.lateral_n = dot(&weights.lateral_m2[..p.len()], p);
-            load.moment_nm = dot(&weights.moment_m3[..p.len()], p);
+            load.lateral_n = dot_f::<FUSED>(&weights.lateral_m2[..p.len()], p);
+            load.moment_nm = dot_f::<FUSED>(&weights.moment_m3[..p.len()], p);
         }
         let mut friction = [[0.0f64; 4]; N];
         let mut moment = [[0.0f64; 4]; N];
@@ -132,7 +133,8 @@ with_avx2_twin! {
                     dpdy[f][q] = if paired && q >= 2 {
                         dpdy[f][3 - q]
                     } else {
-                        d[0] * pe[f][0] + d[1] * pe[f][1] + d[2] * pe[f][2] + d[3] * pe[f][3]
+                        let s = madd::<FUSED>(d[1], pe[f][1], d[0] * pe[f][0]);
+                        madd::<FUSED>(d[3], pe[f][3], madd::<FUSED>(d[2], pe[f][2], s))
                     };
                 }
             }
@@ -141,7 +143,7 @@ with_avx2_twin! {
                 for f in 0..N {
                     let df = shear_weight[gi] * dpdy[f][q];
                     friction[f][q] += df;
-                    moment[f][q] += friction_lever_m[gi] * df;
+                    moment[f][q] = madd::<FUSED>(friction_lever_m[gi], df, moment[f][q]);
                 }
             }
         }

@@ -13,8 +13,9 @@
 //!   set, fixed pattern, one symbolic Cholesky per mesh, warm-started cavitation set).
 //! - `band`: the banded Cholesky kernels of `reynolds` (factor, solves, residual),
 //!   with instances for the common half-bandwidths.
-//! - `cpu`: the run-time choice of the hot kernels' AVX2 instances (bit for bit the
-//!   baseline ones).
+//! - `cpu`: the run-time choice of the hot kernels' AVX2 + FMA instances (fused
+//!   multiply-adds; the baseline instances keep separate ones, so the two classes of
+//!   CPU agree to round-off, each bit for bit with itself).
 //! - `forces`: force balance on the skirt (signs derived in its module docs).
 //! - `solver`: `FilmSolver`, its rate Jacobian, pressure-map access and state bytes.
 //! - `jfo`: mass-conserving (Elrod–Adams p–θ) cavitation, 1-D finite-volume solver
@@ -46,6 +47,14 @@ mod reynolds_sparse;
 pub mod solver;
 
 pub use solver::{FilmNode, FilmSolver, FilmStateError};
+
+/// Whether this CPU runs the film kernels' AVX2 + FMA instances, whose fused
+/// multiply-adds round differently from the baseline instances' separate ones: results
+/// are bit for bit reproducible on one class of CPU and agree to round-off between them
+/// (docs/architecture.md, "Where the time goes").
+pub fn fused_kernels() -> bool {
+    cpu::avx2_fma()
+}
 
 #[cfg(test)]
 mod bore_tests;

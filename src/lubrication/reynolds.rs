@@ -780,15 +780,15 @@ impl BandSystem {
     /// (in the AVX2 instance where the CPU has it, bit for bit the same; [`super::cpu`]).
     pub fn assemble(&mut self, g: &GaussInputs) {
         #[cfg(target_arch = "x86_64")]
-        if super::cpu::avx2() {
-            // SAFETY: the CPU has AVX2 (checked just above).
+        if super::cpu::avx2_fma() {
+            // SAFETY: the CPU has AVX2 and FMA (checked just above).
             return unsafe { self.assemble_avx2(g) };
         }
         self.assemble_body(g)
     }
 
     #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
+    #[target_feature(enable = "avx2,fma")]
     unsafe fn assemble_avx2(&mut self, g: &GaussInputs) {
         self.assemble_body(g)
     }

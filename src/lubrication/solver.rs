@@ -29,6 +29,7 @@ use nalgebra::DMatrix;
 use thiserror::Error;
 
 use super::contact::GreenwoodTripp;
+use super::cpu::madd;
 use super::ehd::{
     lu_of, newton_step, EhdSetupError, EhdState, EhdStats, EhdTotals, EhdTransfer, MinFilmGrid,
     JACOBIAN_REFRESH_RATIO, KINEMATIC_INPUTS,
@@ -865,34 +866,40 @@ impl FilmSolver {
         deflection: Option<(&[f64], &[f64])>,
     ) -> PressureFreeLoad {
         #[cfg(target_arch = "x86_64")]
-        if super::cpu::avx2() {
-            // SAFETY: the CPU has AVX2 (checked just above).
+        if super::cpu::avx2_fma() {
+            // SAFETY: the CPU has AVX2 and FMA (checked just above).
             return unsafe { self.evaluate_film_avx2::<LINER, REYNOLDS>(k, deflection) };
         }
-        self.evaluate_film_body::<LINER, REYNOLDS>(k, deflection)
+        self.evaluate_film_body::<LINER, REYNOLDS, false>(k, deflection)
     }
 
     #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
+    #[target_feature(enable = "avx2,fma")]
     unsafe fn evaluate_film_avx2<const LINER: bool, const REYNOLDS: bool>(
         &mut self,
         k: &SkirtKinematics,
         deflection: Option<(&[f64], &[f64])>,
     ) -> PressureFreeLoad {
-        self.evaluate_film_body::<LINER, REYNOLDS>(k, deflection)
+        self.evaluate_film_body::<LINER, REYNOLDS, true>(k, deflection)
     }
 
     /// The bits of one film call's kernel outputs at `k` (round bore, rigid): the
     /// Gauss-point pass (pressure-free load, Reynolds inputs, shear and contact
-    /// weights), then the pressure after assembly and solve; `baseline` runs the
-    /// baseline instances of the pass and the assembly instead of the dispatched ones
-    /// (test of the AVX2 instances).
+    /// weights), then the pressure after assembly and solve; `reference` = Some(fused)
+    /// runs the pass and the assembly compiled for the baseline ISA, with fused
+    /// multiply-adds or not, instead of the dispatched instances (test of the AVX2 + FMA
+    /// instances).
     #[cfg(test)]
-    pub(super) fn film_kernel_bits(&mut self, k: &SkirtKinematics, baseline: bool) -> Vec<u64> {
-        let load = if baseline {
-            self.evaluate_film_body::<false, true>(k, None)
-        } else {
-            self.evaluate_film::<false, true>(k, None)
+    pub(super) fn film_kernel_bits(
+        &mut self,
+        k: &SkirtKinematics,
+        reference: Option<bool>,
+    ) -> Vec<u64> {
+        let baseline = reference.is_some();
+        let load = match reference {
+            Some(true) => self.evaluate_film_body::<false, true, true>(k, None),
+            Some(false) => self.evaluate_film_body::<false, true, false>(k, None),
+            None => self.evaluate_film::<false, true>(k, None),
         };
         let mut bits: Vec<u64> = [
             load.lateral_n,
@@ -929,7 +936,7 @@ impl FilmSolver {
     }
 
     #[inline(always)]
-    fn evaluate_film_body<const LINER: bool, const REYNOLDS: bool>(
+    fn evaluate_film_body<const LINER: bool, const REYNOLDS: bool, const F: bool>(
         &mut self,
         k: &SkirtKinematics,
         deflection: Option<(&[f64], &[f64])>,
@@ -991,16 +998,16 @@ impl FilmSolver {
             for j in 0..m {
                 let i = start + j;
                 let (cos_a, y) = (cos_alpha[i], y_m[i]);
-                let e = k.e_top_m + de_dy * y;
+                let e = madd::<F>(de_dy, y, k.e_top_m);
                 let (d, d_dy) = deflection.map_or((0.0, 0.0), |(d, dy)| (d[i], dy[i]));
-                let mut h = c + profile_m[i] - e * cos_a + d;
+                let mut h = madd::<F>(-e, cos_a, c + profile_m[i]) + d;
                 if LINER {
                     h += liner_m[i];
                 }
                 // H = h/σ, shared by the flow factors and the asperity contact.
                 ratio[j] = h * inv_sigma;
                 gap[j] = h;
-                let mut dh_dy = profile_slope[i] - de_dy * cos_a + d_dy;
+                let mut dh_dy = madd::<F>(-de_dy, cos_a, profile_slope[i]) + d_dy;
                 if LINER {
                     // skirt-fixed wedge minus liner-fixed wedge (module docs)
                     dh_dy -= liner_slope[i];
@@ -1074,7 +1081,7 @@ impl FilmSolver {
                 dfy_v[j] = shear;
                 let fc = -boundary_friction * sliding * pc;
                 dfy_c[j] = fc;
-                dm[j] = (y_m[i] - ap) * dfx[j] + lever[i] * (shear + fc);
+                dm[j] = madd::<F>(y_m[i] - ap, dfx[j], lever[i] * (shear + fc));
             }
             // The sums in four interleaved lanes (a fixed order, so reproducible; one
             // running sum per load was a chain of dependent additions through memory).

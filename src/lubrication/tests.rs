@@ -174,25 +174,45 @@ fn cavitating_case() -> SkirtKinematics {
     kin(20e-6, -10e-6, 0.01, 0.01, 10.0)
 }
 
-/// The AVX2 instances of the Gauss-point pass and the assembly (super::cpu) give the
-/// baseline instances' numbers bit for bit, at a cavitating and a contact state. On a
-/// CPU without AVX2 both calls run the baseline and the test only checks repeatability.
+/// The AVX2 + FMA instances of the Gauss-point pass and the assembly (super::cpu) give
+/// the numbers of the same fused arithmetic compiled for the baseline ISA bit for bit, at
+/// a cavitating and a contact state (on a CPU without both, the dispatched call runs the
+/// unfused baseline and is compared with that). Fused and separate multiply-adds agree
+/// to round-off.
 #[test]
-fn avx2_film_kernels_are_bit_for_bit_the_baseline() {
+fn avx2_fma_film_kernels_are_bit_for_bit_the_same_arithmetic_on_the_baseline_isa() {
+    let fused = super::cpu::avx2_fma();
     for k in [cavitating_case(), kin(49.5e-6, 45e-6, -0.02, 0.03, -12.0)] {
         let mut s = solver();
-        let dispatched = s.film_kernel_bits(&k, false);
+        let dispatched = s.film_kernel_bits(&k, None);
         let mut s = solver();
-        let baseline = s.film_kernel_bits(&k, true);
-        assert_eq!(dispatched.len(), baseline.len());
+        let reference = s.film_kernel_bits(&k, Some(fused));
+        assert_eq!(dispatched.len(), reference.len());
         let differ = dispatched
             .iter()
-            .zip(&baseline)
+            .zip(&reference)
             .filter(|(a, b)| a != b)
             .count();
-        assert_eq!(differ, 0, "{differ} of {} values differ", baseline.len());
+        assert_eq!(differ, 0, "{differ} of {} values differ", reference.len());
+        let mut s = solver();
+        let other = s.film_kernel_bits(&k, Some(!fused));
+        let value = |b: &u64| f64::from_bits(*b);
+        let scale = reference.iter().map(|b| value(b).abs()).fold(0.0, f64::max);
+        let mut moved = 0;
+        for (a, b) in reference.iter().zip(&other) {
+            moved += usize::from(a != b);
+            let (a, b) = (value(a), value(b));
+            assert!(
+                (a - b).abs() <= 1e-10 * a.abs().max(1e-6 * scale),
+                "fused {fused}: {a} vs {b}"
+            );
+        }
+        assert!(
+            moved > 0,
+            "fused and separate gave the same bits everywhere"
+        );
     }
-    println!("AVX2 on this CPU: {}", super::cpu::avx2());
+    println!("AVX2 + FMA on this CPU: {fused}");
 }
 
 #[test]
