@@ -5,6 +5,8 @@
 //! `max(H, H_FLOOR)` with [`H_FLOOR`] = 0.5, i.e. the factors are held constant below
 //! H = 0.5 (clamped, not extrapolated). Asperity contact does not use this clamp.
 
+use super::cpu::madd;
+
 /// Smallest film parameter H used by the flow-factor fits; smaller H are clamped to it.
 pub const H_FLOOR: f64 = 0.5;
 
@@ -256,13 +258,14 @@ impl FlowFactors {
 }
 
 /// The cubics c₀ + t (c₁ + t (c₂ + t c₃)) of every lane of power-major coefficients
-/// `c[power][lane]` (lane by lane the Horner steps of one cubic, so bit for bit).
+/// `c[power][lane]` (lane by lane the Horner steps of one cubic, so bit for bit), each
+/// step fused when `F` (the film kernels' AVX2 + FMA instance, `super::cpu`).
 #[inline(always)]
-fn horner<const N: usize>(c: &[[f64; N]; 4], t: f64) -> [f64; N] {
+fn horner<const N: usize, const F: bool>(c: &[[f64; N]; 4], t: f64) -> [f64; N] {
     let mut v = c[3];
     for p in (0..3).rev() {
         for j in 0..N {
-            v[j] = c[p][j] + t * v[j];
+            v[j] = madd::<F>(t, v[j], c[p][j]);
         }
     }
     v
@@ -547,7 +550,7 @@ impl FlowFactorTable {
     /// [`FlowFactors::at`] within the table error.
     #[inline(always)]
     pub fn at(&self, h_ratio: f64, vr_diff: f64) -> FlowFactors {
-        self.at_located(self.interval(h_ratio), h_ratio, vr_diff)
+        self.at_located::<false>(self.interval(h_ratio), h_ratio, vr_diff)
     }
 
     /// The first half of [`Self::at`]: the table interval and local t of `h_ratio` [1]
@@ -578,13 +581,20 @@ impl FlowFactorTable {
         }
     }
 
-    /// The second half of [`Self::at`], from [`Self::interval`]`(h_ratio)`.
+    /// The second half of [`Self::at`], from [`Self::interval`]`(h_ratio)`: with `F`
+    /// false bit for bit [`Self::at`], with `F` true the cubics' steps fused (the Gauss-point
+    /// pass's AVX2 + FMA instance, equal to round-off).
     #[inline(always)]
-    pub fn at_located(&self, (i, t): (usize, f64), h_ratio: f64, vr_diff: f64) -> FlowFactors {
+    pub fn at_located<const F: bool>(
+        &self,
+        (i, t): (usize, f64),
+        h_ratio: f64,
+        vr_diff: f64,
+    ) -> FlowFactors {
         let near = self.coefficients.len();
         match i.checked_sub(near) {
             Some(f) if f < self.far.len() => {
-                let v = horner(&self.far[f], t);
+                let v = horner::<2, F>(&self.far[f], t);
                 FlowFactors {
                     phi_x: 1.0,
                     phi_s: vr_diff * v[0],
@@ -595,7 +605,7 @@ impl FlowFactorTable {
                 }
             }
             None => {
-                let v = horner(&self.coefficients[i], t);
+                let v = horner::<TABLE_FACTORS, F>(&self.coefficients[i], t);
                 FlowFactors {
                     phi_x: v[0],
                     phi_s: vr_diff * v[1],

@@ -1033,7 +1033,7 @@ impl FilmSolver {
             }
             for j in 0..m {
                 let ff = if REYNOLDS {
-                    table.at_located((index[j] as usize, local[j]), ratio[j], vr_diff)
+                    table.at_located::<F>((index[j] as usize, local[j]), ratio[j], vr_diff)
                 } else {
                     table.shear_factors(ratio[j], vr_diff)
                 };
