@@ -201,7 +201,7 @@ fn the_mass_conserving_film_balances_mass_on_every_step_and_over_the_cycle() {
 /// LDLᵀ, load sums in lanes, the Newton matrix's Schur complement, the dynamics' reduced
 /// system; docs/architecture.md). Those are the figures of the baseline kernels; a CPU
 /// with AVX2 and FMA runs the kernels with fused multiply-adds, whose figures (session
-/// 13) differ from them by round-off (at most 2e-9 relative, 3e-11 in the first two) and
+/// 13) differ from them by round-off (at most 3e-9 relative, 3e-11 in the first two) and
 /// are pinned as well (`piston_lubrication::lubrication::fused_kernels`).
 /// Against the binary built from main before the
 /// mass-conserving film was wired (0054d65) they move by at most issue 12's 0.05 % in
@@ -227,7 +227,7 @@ fn reynolds_mode_stays_within_0_05_percent_of_main_and_is_pinned_bit_for_bit() {
             "frictionPowerLossW",
             s.friction_power_loss_w,
             "170.62253766696804",
-            "170.62253766682537",
+            "170.62253766694872",
             "170.62408713090895",
             5e-4,
         ),
@@ -235,7 +235,7 @@ fn reynolds_mode_stays_within_0_05_percent_of_main_and_is_pinned_bit_for_bit() {
             "peakSideForceN",
             s.peak_side_force_n,
             "6903.121811215753",
-            "6903.12181135013",
+            "6903.121811379721",
             "6903.534719175992",
             5e-4,
         ),
@@ -243,7 +243,7 @@ fn reynolds_mode_stays_within_0_05_percent_of_main_and_is_pinned_bit_for_bit() {
             "minFilmThicknessM",
             s.min_film_thickness_m,
             "2.4997555534806963e-5",
-            "2.4997555534969824e-5",
+            "2.4997555535149907e-5",
             "0.000024997571788982706",
             1e-3,
         ),
@@ -251,7 +251,7 @@ fn reynolds_mode_stays_within_0_05_percent_of_main_and_is_pinned_bit_for_bit() {
             "peakLateralKineticEnergyJ",
             s.peak_lateral_kinetic_energy_j,
             "5.116799087808159e-5",
-            "5.1167990876939e-5",
+            "5.116799087566152e-5",
             "0.00005116873905910472",
             1e-3,
         ),
@@ -259,7 +259,7 @@ fn reynolds_mode_stays_within_0_05_percent_of_main_and_is_pinned_bit_for_bit() {
             "peakFilmPressurePa",
             s.peak_film_pressure_pa,
             "2190928.681130869",
-            "2190928.684982377",
+            "2190928.6860932237",
             "2190450.503521636",
             1e-3,
         ),
@@ -267,7 +267,7 @@ fn reynolds_mode_stays_within_0_05_percent_of_main_and_is_pinned_bit_for_bit() {
             "lastCycleChangeM",
             s.last_cycle_change_m,
             "2.7111698544732304e-5",
-            "2.7111698544591625e-5",
+            "2.7111698544925332e-5",
             "0.000027112533294552647",
             1e-3,
         ),

@@ -34,6 +34,7 @@
 use std::sync::Arc;
 
 use super::band::{band_cholesky, band_residual_rows, band_solve, masked_rows, max_abs};
+use super::cpu::madd;
 use super::mesh::{gauss_points, shape, shape_derivatives, Mesh, NO_DOF};
 use super::reynolds_sparse::SparseSystem;
 use crate::skirt::SkirtError;
@@ -301,11 +302,12 @@ impl ReynoldsSystem {
         forward!(mut self, s => s.assemble(g))
     }
 
-    /// [`Self::assemble`] in its baseline instance (test of the AVX2 one).
+    /// [`Self::assemble`] compiled for the baseline ISA, with fused multiply-adds or not
+    /// (test of the AVX2 + FMA instance).
     #[cfg(test)]
-    pub(super) fn assemble_baseline(&mut self, g: &GaussInputs) {
+    pub(super) fn assemble_baseline(&mut self, g: &GaussInputs, fused: bool) {
         match &mut self.backend {
-            Backend::Band(s) => s.assemble_baseline(g),
+            Backend::Band(s) => s.assemble_baseline(g, fused),
             Backend::Sparse(s) => s.assemble(g),
         }
     }
@@ -777,30 +779,36 @@ impl BandSystem {
     }
 
     /// Assembles K (values only) and the three right-hand sides from Gauss-point inputs
-    /// (in the AVX2 instance where the CPU has it, bit for bit the same; [`super::cpu`]).
+    /// (in the AVX2 + FMA instance where the CPU has it, with the stiffness sums fused;
+    /// [`super::cpu`]).
     pub fn assemble(&mut self, g: &GaussInputs) {
         #[cfg(target_arch = "x86_64")]
         if super::cpu::avx2_fma() {
             // SAFETY: the CPU has AVX2 and FMA (checked just above).
             return unsafe { self.assemble_avx2(g) };
         }
-        self.assemble_body(g)
+        self.assemble_body::<false>(g)
     }
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,fma")]
     unsafe fn assemble_avx2(&mut self, g: &GaussInputs) {
-        self.assemble_body(g)
+        self.assemble_body::<true>(g)
     }
 
-    /// The baseline instance of [`Self::assemble`] (for the test of the AVX2 one).
+    /// [`Self::assemble`] for the baseline ISA, fused or not (for the test of the AVX2 +
+    /// FMA instance; not fused, the baseline instance itself).
     #[cfg(test)]
-    pub(super) fn assemble_baseline(&mut self, g: &GaussInputs) {
-        self.assemble_body(g)
+    pub(super) fn assemble_baseline(&mut self, g: &GaussInputs, fused: bool) {
+        if fused {
+            self.assemble_body::<true>(g)
+        } else {
+            self.assemble_body::<false>(g)
+        }
     }
 
     #[inline(always)]
-    fn assemble_body(&mut self, g: &GaussInputs) {
+    fn assemble_body<const F: bool>(&mut self, g: &GaussInputs) {
         let ne = self.element_patch.len();
         let q = 4 * ne;
         // Element by element into the element buffers.
@@ -828,9 +836,11 @@ impl BandSystem {
                     t_e[a] -= st * m;
                     m_e[a] -= sb * m;
                 }
-                // Lower triangle only (the tables are exactly symmetric).
+                // Lower triangle only (the tables are exactly symmetric). Fused in the
+                // AVX2 + FMA instance; the right-hand sides are not (fused, the compiler
+                // no longer vectorised their loop over the nodes: more instructions).
                 for (k, s) in k_e.iter_mut().zip(&t.stiffness_lower[q]) {
-                    *k += c * s;
+                    *k = madd::<F>(c, *s, *k);
                 }
             }
             ke.copy_from_slice(&k_e);

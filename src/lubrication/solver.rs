@@ -895,7 +895,6 @@ impl FilmSolver {
         k: &SkirtKinematics,
         reference: Option<bool>,
     ) -> Vec<u64> {
-        let baseline = reference.is_some();
         let load = match reference {
             Some(true) => self.evaluate_film_body::<false, true, true>(k, None),
             Some(false) => self.evaluate_film_body::<false, true, false>(k, None),
@@ -923,10 +922,9 @@ impl FilmSolver {
         ] {
             bits.extend(field.iter().map(|v| v.to_bits()));
         }
-        if baseline {
-            self.system.assemble_baseline(&self.inputs);
-        } else {
-            self.system.assemble(&self.inputs);
+        match reference {
+            Some(fused) => self.system.assemble_baseline(&self.inputs, fused),
+            None => self.system.assemble(&self.inputs),
         }
         self.system
             .solve_pressure(k.de_top_m_s, k.de_bottom_m_s)
