@@ -19,7 +19,8 @@ use crate::lubrication::solver::{ElasticSkirt, FilmWarmStart};
 use crate::lubrication::{FilmNode, FilmSolver};
 use crate::multibody::forces::skirt_kinematics;
 use crate::multibody::{
-    IntegrationError, MechanismConfig, Multibody, MultibodyOutputs, MultibodyState, StepInputs,
+    DynamicsCache, IntegrationError, MechanismConfig, Multibody, MultibodyOutputs, MultibodyState,
+    StepInputs,
 };
 use crate::params::{ParamError, Parameters};
 use crate::skirt::SkirtForceModel;
@@ -179,6 +180,9 @@ pub struct PistonModel {
     /// The film's warm start at the start of the current call, restored if the call
     /// fails (buffers reused from step to step).
     film_backup: FilmWarmStart,
+    /// The dynamics' factor of the last outputs, reused when a new gas force recomputes
+    /// them at the same state (derived data, keyed by value; not part of a snapshot).
+    dynamics_cache: DynamicsCache,
 }
 
 /// Tables a user brings for the skirt (each None = the parameter-set default).
@@ -278,6 +282,7 @@ impl PistonModel {
             outputs: Outputs::default(),
             input_rates: InputRates::default(),
             film_backup: FilmWarmStart::default(),
+            dynamics_cache: DynamicsCache::default(),
         };
         model
             .multibody
@@ -547,7 +552,9 @@ impl PistonModel {
 
     /// Outputs of the current state with the current gas force applied at this instant.
     fn update_outputs(&mut self) {
-        let m = self.multibody.outputs_with_gas(self.inputs.gas_force_n);
+        let m = self
+            .multibody
+            .outputs_with_gas_cached(self.inputs.gas_force_n, &mut self.dynamics_cache);
         let load = m.skirt_load;
         self.outputs = Outputs {
             side_force_n: m.side_force_n,

@@ -10,7 +10,7 @@
 use super::bodies::{MechanismConfig, NC, NQ, NY};
 use super::constraints::{evaluate, ConstraintEval, Driver};
 use super::forces::{generalized_forces, LoadVector};
-use nalgebra::{SMatrix, SVector};
+use nalgebra::{Const, SMatrix, SVector, LU};
 
 const NA: usize = NQ + NC;
 
@@ -48,14 +48,23 @@ fn solve_massless_crank(
     mass: &[f64; NQ],
     force: &[f64; NQ],
 ) -> Option<SVector<f64, NA>> {
+    let inv_m = massless_crank_inverse_masses(mass)?;
+    let lu = massless_crank_matrix(cfg, ce, &inv_m).lu();
+    massless_crank_solve(cfg, ce, &inv_m, force, &lu)
+}
+
+/// The coordinates with mass in [`solve_massless_crank`]: the rod's and the piston's
+/// (the crank's come first and have none).
+const WITH_MASS: std::ops::Range<usize> = 3..NQ;
+
+/// 1/m of the coordinates with mass (0 for the crank's) if the mass pattern is the
+/// massless crank's ([`solve_massless_crank`]), else `None`.
+fn massless_crank_inverse_masses(mass: &[f64; NQ]) -> Option<[f64; NQ]> {
     use super::bodies::CRANK;
     // The crank's coordinates come first, the rod's and piston's (S) after them.
     const _: () = assert!(CRANK == 0);
-    const S: std::ops::Range<usize> = 3..NQ;
-    let crank = CRANK..CRANK + 3;
-    let with_mass = |j: usize| S.contains(&j);
     for (j, &m) in mass.iter().enumerate() {
-        let ok = if with_mass(j) {
+        let ok = if WITH_MASS.contains(&j) {
             m > 0.0 && m.is_finite()
         } else {
             m == 0.0
@@ -64,27 +73,37 @@ fn solve_massless_crank(
             return None;
         }
     }
-    let inv_m: [f64; NQ] = std::array::from_fn(|j| if with_mass(j) { 1.0 / mass[j] } else { 0.0 });
+    Some(std::array::from_fn(|j| {
+        if WITH_MASS.contains(&j) {
+            1.0 / mass[j]
+        } else {
+            0.0
+        }
+    }))
+}
+
+/// The reduced matrix of [`solve_massless_crank`]: it depends on Φ_q, the masses and
+/// which rows are active, not on the forces or velocities.
+fn massless_crank_matrix(
+    cfg: &MechanismConfig,
+    ce: &ConstraintEval,
+    inv_m: &[f64; NQ],
+) -> SMatrix<f64, NR, NR> {
+    use super::bodies::CRANK;
+    let crank = CRANK..CRANK + 3;
     let active = |r: usize| row_active(cfg, r);
     let jac = &ce.jacobian;
     let mut k = SMatrix::<f64, NR, NR>::zeros();
-    let mut rhs = SVector::<f64, NR>::zeros();
     for r in 0..NC {
         if !active(r) {
             k[(r, r)] = 1.0;
             continue;
         }
-        let c = constraint_rhs(cfg, ce, r);
         // Row r of Φ_S M_S⁻¹.
         let g: [f64; NQ] = std::array::from_fn(|j| jac[(r, j)] * inv_m[j]);
-        let mut free = 0.0;
-        for j in S {
-            free += g[j] * force[j];
-        }
-        rhs[r] = c - free;
         for s in (0..NC).filter(|&s| active(s)) {
             let mut w = 0.0;
-            for j in S {
+            for j in WITH_MASS {
                 w += g[j] * jac[(s, j)];
             }
             k[(r, s)] = -w;
@@ -94,13 +113,40 @@ fn solve_massless_crank(
             k[(NC + z, r)] = jac[(r, j)];
         }
     }
+    k
+}
+
+/// [`solve_massless_crank`] with the LU of its matrix ([`massless_crank_matrix`]).
+fn massless_crank_solve(
+    cfg: &MechanismConfig,
+    ce: &ConstraintEval,
+    inv_m: &[f64; NQ],
+    force: &[f64; NQ],
+    lu: &LU<f64, Const<NR>, Const<NR>>,
+) -> Option<SVector<f64, NA>> {
+    use super::bodies::CRANK;
+    let crank = CRANK..CRANK + 3;
+    let jac = &ce.jacobian;
+    let mut rhs = SVector::<f64, NR>::zeros();
+    for r in 0..NC {
+        if !row_active(cfg, r) {
+            continue;
+        }
+        let c = constraint_rhs(cfg, ce, r);
+        let g: [f64; NQ] = std::array::from_fn(|j| jac[(r, j)] * inv_m[j]);
+        let mut free = 0.0;
+        for j in WITH_MASS {
+            free += g[j] * force[j];
+        }
+        rhs[r] = c - free;
+    }
     for (z, j) in crank.clone().enumerate() {
         rhs[NC + z] = force[j];
     }
-    let u = k.lu().solve(&rhs)?;
+    let u = lu.solve(&rhs)?;
     let mut x = SVector::<f64, NA>::zeros();
     for j in 0..NQ {
-        x[j] = if with_mass(j) {
+        x[j] = if WITH_MASS.contains(&j) {
             let mut reaction = 0.0;
             for r in 0..NC {
                 reaction += jac[(r, j)] * u[r];
@@ -114,6 +160,63 @@ fn solve_massless_crank(
         x[NQ + r] = u[r];
     }
     Some(x)
+}
+
+/// The LU of [`solve_massless_crank`]'s matrix for the last constraint Jacobian it was
+/// asked for, reused while Φ_q, the masses and the active rows stay the same bit for bit
+/// (the same matrix, so the same LU and the same solution bits as without it). The
+/// outputs after a step and again after a new gas force at that instant solve at the
+/// same positions. Derived data, not state: it holds nothing a result depends on.
+#[derive(Debug, Clone, Default)]
+pub struct DynamicsCache {
+    /// Inline, not boxed: a rebuild allocates nothing.
+    entry: Option<CachedFactor>,
+    /// Solves that reused the cached LU (a diagnostic).
+    reuses: u64,
+}
+
+#[derive(Debug, Clone)]
+struct CachedFactor {
+    jacobian: SMatrix<f64, NC, NQ>,
+    mass: [f64; NQ],
+    released: bool,
+    lu: LU<f64, Const<NR>, Const<NR>>,
+}
+
+impl DynamicsCache {
+    /// Solves that reused the cached factor so far.
+    pub fn reuses(&self) -> u64 {
+        self.reuses
+    }
+
+    /// [`solve_massless_crank`] through the cache.
+    fn solve_massless_crank(
+        &mut self,
+        cfg: &MechanismConfig,
+        ce: &ConstraintEval,
+        mass: &[f64; NQ],
+        force: &[f64; NQ],
+    ) -> Option<SVector<f64, NA>> {
+        let inv_m = massless_crank_inverse_masses(mass)?;
+        let same = |a: &[f64], b: &[f64]| a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits());
+        let hit = self.entry.as_ref().is_some_and(|e| {
+            e.released == cfg.driver_released
+                && same(e.mass.as_slice(), mass.as_slice())
+                && same(e.jacobian.as_slice(), ce.jacobian.as_slice())
+        });
+        if hit {
+            self.reuses += 1;
+        } else {
+            self.entry = Some(CachedFactor {
+                jacobian: ce.jacobian,
+                mass: *mass,
+                released: cfg.driver_released,
+                lu: massless_crank_matrix(cfg, ce, &inv_m).lu(),
+            });
+        }
+        let e = self.entry.as_ref()?;
+        massless_crank_solve(cfg, ce, &inv_m, force, &e.lu)
+    }
 }
 
 /// The augmented system by one LU (any masses; `None` if singular).
@@ -164,10 +267,40 @@ pub fn solve_dynamics(
     gas_force_n: f64,
     load: &LoadVector,
 ) -> Option<Dynamics> {
+    solve_dynamics_with(cfg, q, v, driver, gas_force_n, load, None)
+}
+
+/// [`solve_dynamics`] reusing the factor in `cache` where the positions allow (the same
+/// bits as without it).
+pub fn solve_dynamics_cached(
+    cfg: &MechanismConfig,
+    q: &[f64; NQ],
+    v: &[f64; NQ],
+    driver: &Driver,
+    gas_force_n: f64,
+    load: &LoadVector,
+    cache: &mut DynamicsCache,
+) -> Option<Dynamics> {
+    solve_dynamics_with(cfg, q, v, driver, gas_force_n, load, Some(cache))
+}
+
+fn solve_dynamics_with(
+    cfg: &MechanismConfig,
+    q: &[f64; NQ],
+    v: &[f64; NQ],
+    driver: &Driver,
+    gas_force_n: f64,
+    load: &LoadVector,
+    cache: Option<&mut DynamicsCache>,
+) -> Option<Dynamics> {
     let ce = evaluate(cfg, q, v, driver);
     let force = generalized_forces(cfg, q, gas_force_n, load);
     let mass = cfg.mass_diagonal();
-    let x = match solve_massless_crank(cfg, &ce, &mass, &force) {
+    let reduced = match cache {
+        Some(c) => c.solve_massless_crank(cfg, &ce, &mass, &force),
+        None => solve_massless_crank(cfg, &ce, &mass, &force),
+    };
+    let x = match reduced {
         Some(x) => x,
         None => solve_augmented(cfg, &ce, &mass, &force)?,
     };
@@ -248,6 +381,40 @@ mod tests {
                     "θ = {theta}: {reduced} vs {full}"
                 );
             }
+        }
+    }
+
+    /// The cached factor gives the uncached solves' bits: the same positions with
+    /// another gas force or other velocities reuse it, other positions rebuild it.
+    #[test]
+    fn cached_dynamics_solves_are_bit_for_bit_the_uncached_ones() {
+        let cfg = MechanismConfig::from_parameters(&Parameters::default());
+        let mut cache = DynamicsCache::default();
+        let driver = Driver {
+            theta_rad: 0.3,
+            omega_rad_s: 176.0,
+            omega_dot_rad_s2: 5.0,
+        };
+        let bits = |d: &Dynamics| -> Vec<u64> {
+            d.acceleration
+                .iter()
+                .chain(&d.multipliers)
+                .map(|x| x.to_bits())
+                .collect()
+        };
+        let mut expected_reuses = 0;
+        for (k, theta) in [0.3, 0.3, 0.3, 1.1, 1.1, 0.3].into_iter().enumerate() {
+            let (q, mut v) = initial_configuration(&cfg, theta, 176.0).unwrap();
+            v[crate::multibody::bodies::PISTON] = 0.01 * k as f64;
+            let gas = 1e4 * (k as f64 + 1.0);
+            let load = [250.0 * k as f64, -1.5, 40.0];
+            let plain = solve_dynamics(&cfg, &q, &v, &driver, gas, &load).unwrap();
+            let cached = solve_dynamics_cached(&cfg, &q, &v, &driver, gas, &load, &mut cache);
+            assert_eq!(bits(&plain), bits(&cached.unwrap()), "solve {k}");
+            if matches!(k, 1 | 2 | 4) {
+                expected_reuses += 1;
+            }
+            assert_eq!(cache.reuses(), expected_reuses, "solve {k}");
         }
     }
 }

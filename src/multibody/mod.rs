@@ -55,6 +55,7 @@ pub mod state;
 mod tests;
 
 pub use bodies::{ConfigError, MechanismConfig};
+pub use equations::DynamicsCache;
 pub use forces::{LinearisedSkirt, SpringDamperSkirt, SqueezeFilmSkirt};
 pub use integrator::{IntegrationError, StepInputs, StepReport};
 pub use outputs::MultibodyOutputs;
@@ -182,6 +183,16 @@ impl Multibody {
     /// input set at this instant): reactions, crank torque and accelerations follow it.
     pub fn outputs_with_gas(&self, gas_force_n: f64) -> MultibodyOutputs {
         outputs::compute_outputs_with_gas(&self.config, &self.state, gas_force_n)
+    }
+
+    /// [`Self::outputs_with_gas`] reusing the dynamics' factor in `cache` where the
+    /// positions are unchanged since its last use (the same bits).
+    pub fn outputs_with_gas_cached(
+        &self,
+        gas_force_n: f64,
+        cache: &mut DynamicsCache,
+    ) -> MultibodyOutputs {
+        outputs::compute_outputs_with_gas_cached(&self.config, &self.state, gas_force_n, cache)
     }
 
     /// Evaluates the skirt load at the current state (one counted call) so that the

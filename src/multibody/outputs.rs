@@ -10,7 +10,7 @@
 
 use super::bodies::{body_point, cross, rotate, MechanismConfig, CRANK, NQ, PISTON, ROD};
 use super::constraints::{joint_residual_m, Driver};
-use super::equations::{solve_dynamics, Dynamics};
+use super::equations::{solve_dynamics_cached, Dynamics, DynamicsCache};
 use super::forces::{load_vector, skirt_kinematics};
 use super::state::MultibodyState;
 use crate::skirt::{SkirtKinematics, SkirtLoad};
@@ -104,6 +104,18 @@ pub fn compute_outputs_with_gas(
     st: &MultibodyState,
     gas_force_n: f64,
 ) -> MultibodyOutputs {
+    compute_outputs_with_gas_cached(cfg, st, gas_force_n, &mut DynamicsCache::default())
+}
+
+/// [`compute_outputs_with_gas`] reusing the dynamics' factor in `cache` when the
+/// positions are those of its last solve (the same bits as without it): the outputs
+/// after a step and again after a new gas force at that instant.
+pub fn compute_outputs_with_gas_cached(
+    cfg: &MechanismConfig,
+    st: &MultibodyState,
+    gas_force_n: f64,
+    cache: &mut DynamicsCache,
+) -> MultibodyOutputs {
     let q = st.q();
     let v = st.v();
     let driver = Driver {
@@ -114,7 +126,8 @@ pub fn compute_outputs_with_gas(
     let kin = skirt_kinematics(cfg, &q, &v);
     let load = load_at(st, &kin);
     let lv = load_vector(&load);
-    let dynamics: Option<Dynamics> = solve_dynamics(cfg, &q, &v, &driver, gas_force_n, &lv);
+    let dynamics: Option<Dynamics> =
+        solve_dynamics_cached(cfg, &q, &v, &driver, gas_force_n, &lv, cache);
     let mut o = MultibodyOutputs {
         time_s: st.time_s,
         crank_angle_rad: st.theta_rad,
