@@ -4,7 +4,7 @@
 //! baseline ISA (SSE2). The hot kernels (the Gauss-point pass, the assembly, the banded
 //! Cholesky, its solves and residual, the pressure integration) are also compiled a
 //! second time with AVX2 and FMA enabled and picked per call when the CPU has both
-//! (every x86-64 core since Intel Haswell and AMD Piledriver, 2012–13).
+//! (Intel cores since Haswell, 2013, and AMD cores since Excavator, 2015).
 //!
 //! The two instances share one body, generic over `FUSED` ([`with_avx2_twin`] defines
 //! it per instance): the multiply-adds written with [`madd`] are fused in the AVX2 + FMA
