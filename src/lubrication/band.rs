@@ -137,38 +137,6 @@ with_avx2_twin! {
     }
 }
 
-/// [`band_cholesky`] with the same steps run at the run-time width only (the reference
-/// of the width-specialised instances), fused when `F`.
-#[cfg(test)]
-pub(super) fn band_cholesky_dyn<const F: bool>(
-    l: &mut [f64],
-    inv_diag: &mut [f64],
-    width: usize,
-    from: usize,
-    col: &mut [f64],
-    identity: &[bool],
-) -> bool {
-    cholesky_w::<0, F>(l, inv_diag, width, from, col, identity)
-}
-
-/// The width-specialised [`band_cholesky`] for the baseline ISA, fused when `F` (with
-/// `F` false, the baseline instance itself).
-#[cfg(test)]
-pub(super) fn band_cholesky_fixed<const F: bool>(
-    l: &mut [f64],
-    inv_diag: &mut [f64],
-    width: usize,
-    from: usize,
-    col: &mut [f64],
-    identity: &[bool],
-) -> bool {
-    dispatch_width!(
-        width,
-        F,
-        cholesky_w(l, inv_diag, width, from, col, identity)
-    )
-}
-
 #[inline(always)]
 fn cholesky_w<const W: usize, const F: bool>(
     l: &mut [f64],
@@ -327,28 +295,6 @@ with_avx2_twin! {
     }
 }
 
-/// [`band_solve`] at the run-time width only.
-#[cfg(test)]
-pub(super) fn band_solve_dyn<const F: bool>(
-    l: &[f64],
-    inv_diag: &[f64],
-    width: usize,
-    x: &mut [f64],
-) {
-    solve_w::<0, F>(l, inv_diag, width, x)
-}
-
-/// The width-specialised [`band_solve`] for the baseline ISA, fused when `F`.
-#[cfg(test)]
-pub(super) fn band_solve_fixed<const F: bool>(
-    l: &[f64],
-    inv_diag: &[f64],
-    width: usize,
-    x: &mut [f64],
-) {
-    dispatch_width!(width, F, solve_w(l, inv_diag, width, x))
-}
-
 #[inline(always)]
 fn solve_w<const W: usize, const F: bool>(
     l: &[f64],
@@ -504,25 +450,6 @@ with_avx2_twin! {
     }
 }
 
-/// [`masked_rows`] at the run-time width only (the tests' reference).
-#[cfg(test)]
-pub(super) fn masked_rows_dyn(k: &[f64], l: &mut [f64], width: usize, r0: usize, cav: &[bool]) {
-    masked_rows_w::<0, false>(k, l, width, r0, cav)
-}
-
-/// The width-specialised [`band_residual_rows`] for the baseline ISA, fused when `F`.
-#[cfg(test)]
-pub(super) fn band_residual_rows_fixed<const F: bool>(
-    k: &[f64],
-    width: usize,
-    p: &[f64],
-    b: &[f64],
-    rows: &[bool],
-    out: &mut [f64],
-) {
-    dispatch_width!(width, F, residual_rows_w(k, width, p, b, rows, out))
-}
-
 #[inline(always)]
 fn masked_rows_w<const W: usize, const _F: bool>(
     k: &[f64],
@@ -615,6 +542,34 @@ pub(super) fn band_residual_dyn<const F: bool>(
 mod tests {
     use super::*;
 
+    /// The kernels compiled for the baseline ISA, fused when `F`: width-specialised
+    /// (`fixed`; with `F` false the baseline instances themselves) or at the run-time
+    /// width (the reference).
+    fn cholesky_isa<const F: bool>(
+        fixed: bool,
+        l: &mut [f64],
+        inv: &mut [f64],
+        w: usize,
+        from: usize,
+        col: &mut [f64],
+        id: &[bool],
+    ) -> bool {
+        if fixed {
+            dispatch_width!(w, F, cholesky_w(l, inv, w, from, col, id))
+        } else {
+            cholesky_w::<0, F>(l, inv, w, from, col, id)
+        }
+    }
+
+    /// [`band_solve`] as [`cholesky_isa`] does it.
+    fn solve_isa<const F: bool>(fixed: bool, l: &[f64], inv: &[f64], w: usize, x: &mut [f64]) {
+        if fixed {
+            dispatch_width!(w, F, solve_w(l, inv, w, x))
+        } else {
+            solve_w::<0, F>(l, inv, w, x)
+        }
+    }
+
     /// A symmetric positive definite band (diagonally dominant, with some exact zeros
     /// inside the band and some identity rows), deterministic from `seed`.
     fn band_matrix(len: usize, w: usize, seed: u64) -> (Vec<f64>, Vec<bool>) {
@@ -642,8 +597,9 @@ mod tests {
         (k, identity)
     }
 
-    /// The `_dyn` references are compiled for the baseline ISA only, so on a CPU with
-    /// AVX2 this also compares the AVX2 instances ([`super::super::cpu`]) with it.
+    /// The run-time-width reference is compiled for the baseline ISA only, so on a CPU
+    /// with AVX2 and FMA this also compares the AVX2 + FMA instance
+    /// ([`super::super::cpu`]) with it (the copy has no multiply-adds).
     #[test]
     fn masked_rows_make_cavitated_rows_and_columns_identity_coupling() {
         for w in [3usize, 6, 12, 17] {
@@ -656,7 +612,7 @@ mod tests {
                     let mut l = vec![f64::NAN; len * stride];
                     masked_rows(&k, &mut l, w, r0, &cav);
                     let mut l_dyn = vec![f64::NAN; len * stride];
-                    masked_rows_dyn(&k, &mut l_dyn, w, r0, &cav);
+                    masked_rows_w::<0, false>(&k, &mut l_dyn, w, r0, &cav);
                     for r in 0..len {
                         for sl in 0..stride {
                             let got = l[r * stride + sl];
@@ -688,21 +644,21 @@ mod tests {
             if dispatched {
                 band_cholesky(l, inv, w, from, col, id)
             } else {
-                band_cholesky_fixed::<F>(l, inv, w, from, col, id)
+                cholesky_isa::<F>(true, l, inv, w, from, col, id)
             }
         };
         let solve = |l: &[f64], inv: &[f64], w, x: &mut [f64]| {
             if dispatched {
                 band_solve(l, inv, w, x)
             } else {
-                band_solve_fixed::<F>(l, inv, w, x)
+                solve_isa::<F>(true, l, inv, w, x)
             }
         };
         let residual = |k: &[f64], w, p: &[f64], b: &[f64], rows: &[bool], out: &mut [f64]| {
             if dispatched {
                 band_residual_rows(k, w, p, b, rows, out)
             } else {
-                band_residual_rows_fixed::<F>(k, w, p, b, rows, out)
+                dispatch_width!(w, F, residual_rows_w(k, w, p, b, rows, out))
             }
         };
         for w in 1..=50usize {
@@ -711,7 +667,8 @@ mod tests {
                 let mut col = vec![0.0; w + 1];
                 let mut l_ref = k.clone();
                 let mut inv_ref = vec![0.0; len];
-                assert!(band_cholesky_dyn::<F>(
+                assert!(cholesky_isa::<F>(
+                    false,
                     &mut l_ref,
                     &mut inv_ref,
                     w,
@@ -750,7 +707,7 @@ mod tests {
                 // Solve and residual: bit for bit, and the solve solves.
                 let b: Vec<f64> = (0..len).map(|i| (i as f64 * 0.37).sin()).collect();
                 let mut x_ref = b.clone();
-                band_solve_dyn::<F>(&l_ref, &inv_ref, w, &mut x_ref);
+                solve_isa::<F>(false, &l_ref, &inv_ref, w, &mut x_ref);
                 let mut x = b.clone();
                 solve(&l, &inv, w, &mut x);
                 assert!(x
@@ -821,15 +778,15 @@ mod tests {
             let mut solved = |fused: bool| {
                 let (mut l, mut inv, mut x) = (k.clone(), vec![0.0; len], b.clone());
                 if fused {
-                    assert!(band_cholesky_fixed::<true>(
-                        &mut l, &mut inv, w, 0, &mut col, &identity
+                    assert!(cholesky_isa::<true>(
+                        true, &mut l, &mut inv, w, 0, &mut col, &identity
                     ));
-                    band_solve_fixed::<true>(&l, &inv, w, &mut x);
+                    solve_isa::<true>(true, &l, &inv, w, &mut x);
                 } else {
-                    assert!(band_cholesky_fixed::<false>(
-                        &mut l, &mut inv, w, 0, &mut col, &identity
+                    assert!(cholesky_isa::<false>(
+                        true, &mut l, &mut inv, w, 0, &mut col, &identity
                     ));
-                    band_solve_fixed::<false>(&l, &inv, w, &mut x);
+                    solve_isa::<false>(true, &l, &inv, w, &mut x);
                 }
                 x
             };

@@ -13,8 +13,8 @@
 //! builds before FMA, bit for bit. Everything else is the same IEEE operations in the
 //! same order (Rust never contracts a·b + c by itself). So results are bit for bit
 //! reproducible on each class of CPU (and across restore and deserialize there), and
-//! the two classes agree to round-off (about 1e-11 relative in the reference cycle's
-//! figures). A fused baseline instance would have given the same bits everywhere, but
+//! the two classes agree to round-off (at most 3e-9 relative in the reference cycle's
+//! figures, `tests/jfo_cycle.rs`). A fused baseline instance would have given the same bits everywhere, but
 //! without hardware FMA libm computes each fused multiply-add in software, many times
 //! slower: the CPUs that lack FMA (older servers, the Atom-class cores of embedded and
 //! HIL targets) would pay for the others' gain. Tests compare each instance with the

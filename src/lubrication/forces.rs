@@ -15,8 +15,7 @@
 //!   dM = (R cos α − C_p) dF_y.
 
 use super::band::dot_f;
-use super::cpu::madd;
-use super::cpu::with_avx2_twin;
+use super::cpu::{madd, with_avx2_twin};
 use super::mesh::{Mesh, NO_DOF};
 use super::reynolds::ReynoldsSystem;
 
