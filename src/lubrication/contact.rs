@@ -12,7 +12,8 @@
 use std::sync::Arc;
 
 const LAMBDA_MIN: f64 = -10.0;
-const LAMBDA_MAX: f64 = 7.0;
+/// Above this H the contact's F_5/2 is taken as 0 (exactly; [`GreenwoodTripp::f52`]).
+pub(crate) const LAMBDA_MAX: f64 = 7.0;
 const STEP: f64 = 0.05;
 
 /// 8-point Gauss–Legendre nodes on [−1, 1] (positive half) and weights.

@@ -280,6 +280,9 @@ struct TableRange {
     count: usize,
 }
 
+/// Where the last table range starts (H [1]): above it φx = φc = φfp = 1 and φfs = 0.
+pub const FAR_RANGE_START: f64 = 80.5;
+
 /// The table's ranges: ΔH = 1/16 on [0.5, 16.5] (every branch point of the fits, H =
 /// 0.5, 3, 5, 7, 9, is a node), 1/4 on [16.5, 80.5] (the exp-skipping thresholds 42,
 /// 59, 68 and 80 of [`FlowFactors::at`] are nodes), 1 on [80.5, 336.5]. Above, the
@@ -300,7 +303,7 @@ const TABLE_RANGES: [TableRange; 3] = [
         count: 256,
     },
     TableRange {
-        start: 80.5,
+        start: FAR_RANGE_START,
         inv_step: 1.0,
         step: 1.0,
         count: 256,
@@ -594,7 +597,7 @@ impl FlowFactorTable {
         let near = self.coefficients.len();
         match i.checked_sub(near) {
             Some(f) if f < self.far.len() => {
-                let v = horner::<2, F>(&self.far[f], t);
+                let v = self.far_cubics::<F>(f, t);
                 FlowFactors {
                     phi_x: 1.0,
                     phi_s: vr_diff * v[0],
@@ -617,6 +620,29 @@ impl FlowFactorTable {
             }
             Some(_) => FlowFactors::at(h_ratio, vr_diff),
         }
+    }
+
+    /// Whether every interval in `index` (from [`Self::intervals`]) lies in the last
+    /// range, H in [[`FAR_RANGE_START`], 336.5): there φx = φc = φfp = 1 and φfs = 0
+    /// exactly, and only Φs and φf need a cubic ([`Self::far_cubics`]).
+    #[inline(always)]
+    pub fn all_far(&self, index: &[u32]) -> bool {
+        let (near, far) = (self.coefficients.len(), self.far.len());
+        index.iter().all(|&i| (i as usize).wrapping_sub(near) < far)
+    }
+
+    /// Φs / (V_r1 − V_r2) and φf in far interval `f` (interval index − the first two
+    /// ranges' count) at local `t`: the cubics of [`Self::at_located`] there, bit for bit.
+    #[inline(always)]
+    pub fn far_cubics<const F: bool>(&self, f: usize, t: f64) -> [f64; 2] {
+        horner::<2, F>(&self.far[f], t)
+    }
+
+    /// Intervals of the first two ranges (the far range's interval `f` has index
+    /// `near_intervals() + f`).
+    #[inline(always)]
+    pub fn near_intervals(&self) -> usize {
+        self.coefficients.len()
     }
 
     /// The shear factors φf, φfs and φfp alone at `h_ratio` [1] with `vr_diff`: bit for

@@ -35,7 +35,7 @@ use super::ehd::{
     JACOBIAN_REFRESH_RATIO, KINEMATIC_INPUTS,
 };
 use super::film::{SkirtGeometry, FILM_FLOOR_RATIO};
-use super::flow_factors::FlowFactorTable;
+use super::flow_factors::{FlowFactorTable, FAR_RANGE_START};
 use super::forces::{pressure_loads, PressureWeights};
 use super::jfo_film::{FilmInputs, JfoBalance, JfoFilm, JfoWarmStart};
 use super::mesh::{Mesh, NO_DOF};
@@ -332,6 +332,9 @@ pub struct FilmSolver {
     boundary_friction: f64,
     last: SkirtKinematics,
     last_stats: SolveStats,
+    /// Gauss-point chunks of the last pass wholly in the flow-factor table's last range
+    /// (they take the short pass, `evaluate_film_body`).
+    far_chunks: usize,
     /// Asperity pressure × weight at each Gauss point of the last evaluation [N].
     contact_load: Vec<f64>,
     /// The flow factors as a function of H (shared by clones).
@@ -522,6 +525,7 @@ impl FilmSolver {
             viscosity_pa_s: p.oil_viscosity,
             boundary_friction: p.boundary_friction,
             last: SkirtKinematics::default(),
+            far_chunks: 0,
             last_stats: SolveStats {
                 passes: 0,
                 cavitated: 0,
@@ -870,7 +874,7 @@ impl FilmSolver {
             // SAFETY: the CPU has AVX2 and FMA (checked just above).
             return unsafe { self.evaluate_film_avx2::<LINER, REYNOLDS>(k, deflection) };
         }
-        self.evaluate_film_body::<LINER, REYNOLDS, false>(k, deflection)
+        self.evaluate_film_body::<LINER, REYNOLDS, false, true>(k, deflection)
     }
 
     #[cfg(target_arch = "x86_64")]
@@ -880,7 +884,7 @@ impl FilmSolver {
         k: &SkirtKinematics,
         deflection: Option<(&[f64], &[f64])>,
     ) -> PressureFreeLoad {
-        self.evaluate_film_body::<LINER, REYNOLDS, true>(k, deflection)
+        self.evaluate_film_body::<LINER, REYNOLDS, true, true>(k, deflection)
     }
 
     /// The bits of one film call's kernel outputs at `k` (round bore, rigid): the
@@ -896,8 +900,8 @@ impl FilmSolver {
         reference: Option<bool>,
     ) -> Vec<u64> {
         let load = match reference {
-            Some(true) => self.evaluate_film_body::<false, true, true>(k, None),
-            Some(false) => self.evaluate_film_body::<false, true, false>(k, None),
+            Some(true) => self.evaluate_film_body::<false, true, true, true>(k, None),
+            Some(false) => self.evaluate_film_body::<false, true, false, true>(k, None),
             None => self.evaluate_film::<false, true>(k, None),
         };
         let mut bits: Vec<u64> = [
@@ -933,8 +937,58 @@ impl FilmSolver {
         bits
     }
 
+    /// The Gauss-point pass's outputs (as [`Self::film_kernel_bits`], without the
+    /// solve) compiled for the baseline ISA with fused multiply-adds or not, with the
+    /// far-range chunks taking their own pass or the general one (`far_chunks`), and how
+    /// many chunks took the far pass of how many (test of that pass).
+    #[cfg(test)]
+    pub(super) fn gauss_pass_bits(
+        &mut self,
+        k: &SkirtKinematics,
+        fused: bool,
+        far_chunks: bool,
+    ) -> (Vec<u64>, usize, usize) {
+        let load = match (fused, far_chunks) {
+            (true, true) => self.evaluate_film_body::<false, true, true, true>(k, None),
+            (true, false) => self.evaluate_film_body::<false, true, true, false>(k, None),
+            (false, true) => self.evaluate_film_body::<false, true, false, true>(k, None),
+            (false, false) => self.evaluate_film_body::<false, true, false, false>(k, None),
+        };
+        let mut bits: Vec<u64> = [
+            load.lateral_n,
+            load.moment_nm,
+            load.friction_viscous_n,
+            load.friction_contact_n,
+        ]
+        .iter()
+        .map(|v| v.to_bits())
+        .collect();
+        let g = &self.inputs;
+        for field in [
+            &g.coefficient,
+            &g.source,
+            &g.flux,
+            &g.squeeze_top,
+            &g.squeeze_bottom,
+            &self.poiseuille_weight,
+            &self.contact_load,
+            &self.couette_shear,
+        ] {
+            bits.extend(field.iter().map(|v| v.to_bits()));
+        }
+        let chunks = self.gauss.y_m.len().div_ceil(GAUSS_CHUNK);
+        (bits, self.far_chunks, chunks)
+    }
+
+    /// `FAR` true: chunks wholly in the flow-factor table's last range take the short
+    /// pass (production); false: every chunk the general one (the test's reference).
     #[inline(always)]
-    fn evaluate_film_body<const LINER: bool, const REYNOLDS: bool, const F: bool>(
+    fn evaluate_film_body<
+        const LINER: bool,
+        const REYNOLDS: bool,
+        const F: bool,
+        const FAR: bool,
+    >(
         &mut self,
         k: &SkirtKinematics,
         deflection: Option<(&[f64], &[f64])>,
@@ -986,6 +1040,7 @@ impl FilmSolver {
         // In chunks of Gauss points, passes that each keep few values live: the gap, the
         // table lookups, the per-point outputs (straight-line arithmetic), and the
         // chunk's load sums.
+        let mut far_chunks = 0;
         let mut start = 0;
         while start < n {
             let end = (start + GAUSS_CHUNK).min(n);
@@ -1028,6 +1083,41 @@ impl FilmSolver {
             if REYNOLDS {
                 // the whole chunk (points past m are zeros, harmless), in vector code
                 table.intervals(&ratio, &mut index, &mut local);
+                if FAR && table.all_far(&index[..m]) {
+                    far_chunks += 1;
+                    // Every point of the chunk is in the table's last range (H > 80.5,
+                    // most of a hydrodynamic skirt): φx = φc = φfp = 1, φfs = 0 and no
+                    // asperity contact there, exactly, so the general passes below reduce
+                    // to these, bit for bit (h > h_floor; the contact and its loads are
+                    // +0, which leaves every sum as it is).
+                    let near = table.near_intervals();
+                    for j in 0..m {
+                        let [s, f] = table.far_cubics::<F>(index[j] as usize - near, local[j]);
+                        phi_s[j] = vr_diff * s;
+                        phi_f[j] = f;
+                    }
+                    let mut dfy_v = [0.0f64; GAUSS_CHUNK];
+                    let mut dm = [0.0f64; GAUSS_CHUNK];
+                    for j in 0..m {
+                        let i = start + j;
+                        let (h, cos_a, frac, w) = (gap[j], cos_alpha[i], fraction[i], weight[i]);
+                        coefficient[i] = h * h * h * inv_12mu;
+                        source[i] = 0.5 * u * slope[j];
+                        flux[i] = -0.5 * u * sigma * phi_s[j];
+                        squeeze_top[i] = -cos_a * (1.0 - frac);
+                        squeeze_bottom[i] = -cos_a * frac;
+                        poiseuille[i] = 0.5 * h * w;
+                        contact_load[i] = contact_pa * 0.0 * w;
+                        let shear = -u * mu * phi_f[j] / h * w;
+                        couette_shear[i] = shear;
+                        dfy_v[j] = shear;
+                        dm[j] = lever[i] * shear;
+                    }
+                    out.moment_nm += lane_sum(&dm);
+                    out.friction_viscous_n += lane_sum(&dfy_v);
+                    start = end;
+                    continue;
+                }
             }
             for j in 0..m {
                 let ff = if REYNOLDS {
@@ -1089,12 +1179,18 @@ impl FilmSolver {
             out.friction_contact_n += lane_sum(&dfy_c);
             start = end;
         }
+        self.far_chunks = far_chunks;
         out
     }
 }
 
 /// Gauss points per chunk of [`FilmSolver::evaluate_gauss_points`]'s passes.
 const GAUSS_CHUNK: usize = 32;
+
+// The far-range pass of `evaluate_film_body` takes h > h_floor and no asperity contact
+// for H above the table's last range start.
+const _: () =
+    assert!(FILM_FLOOR_RATIO < FAR_RANGE_START && super::contact::LAMBDA_MAX <= FAR_RANGE_START);
 
 /// Σ v over one chunk in four interleaved partial sums, combined pairwise.
 #[inline(always)]

@@ -215,6 +215,39 @@ fn avx2_fma_film_kernels_are_bit_for_bit_the_same_arithmetic_on_the_baseline_isa
     println!("AVX2 + FMA on this CPU: {fused}");
 }
 
+/// The Gauss-point pass's short pass for chunks wholly in the flow-factor table's last
+/// range (H > 80.5: φx = φc = φfp = 1, φfs = 0, no contact) gives the general pass's
+/// numbers bit for bit, fused and unfused: at a centred skirt (every chunk far), a
+/// cavitating state and a near-contact one (chunks of both kinds), sliding either way
+/// and at rest.
+#[test]
+fn far_range_chunks_give_the_general_passs_bits() {
+    let states = [
+        kin(0.0, 0.0, 0.0, 0.0, 7.0),
+        cavitating_case(),
+        kin(49.5e-6, 45e-6, -0.02, 0.03, -12.0),
+        kin(30e-6, -25e-6, 0.0, 0.0, 0.0),
+    ];
+    let mut seen = (false, false, false);
+    for k in states {
+        for fused in [false, true] {
+            let (general, none, _) = solver().gauss_pass_bits(&k, fused, false);
+            let (short, far, chunks) = solver().gauss_pass_bits(&k, fused, true);
+            assert_eq!(none, 0);
+            assert_eq!(general.len(), short.len());
+            let differ = general.iter().zip(&short).filter(|(a, b)| a != b).count();
+            assert_eq!(differ, 0, "{differ} values differ at {k:?}, fused {fused}");
+            seen.0 |= far == chunks;
+            seen.1 |= far > 0 && far < chunks;
+            seen.2 |= far == 0;
+        }
+    }
+    assert!(
+        seen.0 && seen.1,
+        "states with all and some chunks far: {seen:?}"
+    );
+}
+
 #[test]
 fn concentric_skirt_without_motion_carries_no_load() {
     let mut s = solver();
