@@ -386,7 +386,8 @@ with_avx2_twin! {
     /// sums −b, its lower band and then the mirrored entries of the later rows in their
     /// order, skipping p_j = 0: the terms and order of the whole-block residual
     /// (`band_residual_dyn`, the tests' reference), so bit for bit its values there;
-    /// `ReynoldsSystem::flux_residual` is the same sum per node.
+    /// `ReynoldsSystem::flux_residual` is the same sum per node. A row whose band
+    /// window holds no p_j ≠ 0 is −b_r + 0 without a sum (the same bits).
     pub(super) fn band_residual_rows / band_residual_rows_avx2(
         k: &[f64],
         width: usize,
@@ -412,8 +413,28 @@ fn residual_rows_w<const W: usize, const F: bool>(
     let stride = w + 1;
     let len = p.len();
     let (out, b, rows) = (&mut out[..len], &b[..len], &rows[..len]);
+    // The nearest p_j ≠ 0 at or before r and after r (len: none).
+    let mut last_nonzero = None;
+    let mut next_nonzero = 0;
     for r in 0..len {
+        if p[r] != 0.0 {
+            last_nonzero = Some(r);
+        }
         if !rows[r] {
+            continue;
+        }
+        if next_nonzero <= r {
+            next_nonzero = r + 1;
+            while next_nonzero < len && p[next_nonzero] == 0.0 {
+                next_nonzero += 1;
+            }
+        }
+        // Deep in a cavitated zone p is 0 over the whole band window: every term is
+        // K_rj · 0, the lanes of the dot stay +0 and no mirrored term is added, so the
+        // sum is −b_r + 0 exactly (for finite K), without reading the row.
+        let near = last_nonzero.is_some_and(|j| r - j <= w) || next_nonzero - r <= w;
+        if !near {
+            out[r] = -b[r] + 0.0;
             continue;
         }
         let row = &k[r * stride..r * stride + stride];
@@ -738,6 +759,21 @@ mod tests {
                     } else {
                         assert!(part[r].is_nan());
                     }
+                }
+                // A zero run longer than the band window (a cavitated zone): its middle
+                // rows take the short path, which gives the same bits.
+                let run = (len / 4)..(len / 4 + 2 * w + 3).min(len);
+                let mut x1 = x.clone();
+                let mut in_run = vec![false; len];
+                for r in run.clone() {
+                    x1[r] = if r % 3 == 0 { -0.0 } else { 0.0 };
+                    in_run[r] = true;
+                }
+                let mut part = vec![f64::NAN; len];
+                residual(&k, w, &x1, &b, &in_run, &mut part);
+                band_residual_dyn::<F>(&k, w, &x1, &b, &mut res_ref);
+                for r in run {
+                    assert_eq!(part[r].to_bits(), res_ref[r].to_bits(), "w {w} run row {r}");
                 }
                 let scale = b.iter().fold(0.0f64, |m, v| m.max(v.abs()));
                 assert!(
