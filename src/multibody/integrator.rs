@@ -69,7 +69,9 @@
 
 use super::bodies::{MechanismConfig, NC, NQ, NY, PISTON};
 use super::constraints::{evaluate, Driver};
-use super::equations::{solve_dynamics, split, state_derivative, Dynamics};
+use super::equations::{
+    solve_dynamics, solve_dynamics_cached, split, state_derivative, Dynamics, DynamicsCache,
+};
 use super::forces::{load_vector, skirt_kinematics, LinearisedSkirt, LoadVector};
 use super::outputs::accepted_load;
 use super::state::{JacobianKind, MultibodyState};
@@ -310,11 +312,28 @@ impl<'a> Stepper<'a> {
             .ok_or(Fail::Singular)
     }
 
-    /// ẏ with the linearised skirt (no skirt call).
-    fn eval_linear(&self, y: &[f64; NY], t: f64, lin: &LinearisedSkirt) -> Result<[f64; NY], Fail> {
+    /// ẏ with the linearised skirt (no skirt call), the mechanism's factor reused from
+    /// `cache` where the positions are the same (the same bits).
+    fn eval_linear(
+        &self,
+        y: &[f64; NY],
+        t: f64,
+        lin: &LinearisedSkirt,
+        cache: &mut DynamicsCache,
+    ) -> Result<[f64; NY], Fail> {
         let (q, v) = split(y);
         let kin = skirt_kinematics(self.cfg, &q, &v);
-        let d = self.dynamics(&q, &v, t, &lin.load(&kin))?;
+        let load = lin.load(&kin);
+        let d = solve_dynamics_cached(
+            self.cfg,
+            &q,
+            &v,
+            &self.call.driver(t),
+            self.call.gas(t),
+            &load,
+            cache,
+        )
+        .ok_or(Fail::Singular)?;
         Ok(state_derivative(&v, &d))
     }
 
@@ -403,18 +422,22 @@ impl<'a> Stepper<'a> {
         }
         let t = self.st.time_s;
         let y = self.st.y;
-        let f0 = self.eval_linear(&y, t, &lin)?;
+        // The velocity columns first: they keep the positions of f0, so they reuse its
+        // factor of the mechanism (each column is its own difference, so the order
+        // changes no number).
+        let mut cache = DynamicsCache::default();
+        let f0 = self.eval_linear(&y, t, &lin, &mut cache)?;
         let mut jac = SMatrix::<f64, NY, NY>::zeros();
         for i in 0..NQ {
             jac[(i, NQ + i)] = 1.0;
         }
-        for j in 0..NY {
+        for j in (NQ..NY).chain(0..NQ) {
             let scale = y[j].abs().max(1e3 * self.atol[j]);
             let h = f64::EPSILON.sqrt() * scale;
             let mut yp = y;
             yp[j] += h;
             let h = yp[j] - y[j];
-            let fp = self.eval_linear(&yp, t, &lin)?;
+            let fp = self.eval_linear(&yp, t, &lin, &mut cache)?;
             for i in NQ..NY {
                 jac[(i, j)] = (fp[i] - f0[i]) / h;
             }
