@@ -250,7 +250,26 @@ impl Multibody {
         if t_end_s == t0 {
             return Ok(StepReport::default());
         }
-        let mut st = self.state.clone();
+        // The call works on the state in place, with a copy to go back to on error (one
+        // copy of the state per call, not two).
+        let backup = self.state.clone();
+        let result = self.advance_in_place(t0, t_end_s, inputs, skirt);
+        if result.is_err() {
+            self.state = backup;
+        }
+        result
+    }
+
+    /// [`Self::advance_to`] after its checks, on `self.state` itself (which an error
+    /// leaves part-way: the caller restores it).
+    fn advance_in_place(
+        &mut self,
+        t0: f64,
+        t_end_s: f64,
+        inputs: StepInputs,
+        skirt: &mut dyn SkirtForceModel,
+    ) -> Result<StepReport, IntegrationError> {
+        let st = &mut self.state;
         let call = CallInputs::new(t0, t_end_s, st.theta_rad, inputs);
         let start_driver = call.driver(t0);
         if start_driver.omega_rad_s != st.crank_speed_rad_s && !self.config.driver_released {
@@ -297,7 +316,7 @@ impl Multibody {
             st.jacobian_refreshes,
         );
         {
-            let mut stepper = Stepper::new(&self.config, call, skirt, &mut st);
+            let mut stepper = Stepper::new(&self.config, call, skirt, st);
             stepper.run()?;
         }
         let end = call.driver(t_end_s);
@@ -319,7 +338,6 @@ impl Multibody {
             force_evaluations: st.force_evaluations - before.2,
             jacobian_refreshes: st.jacobian_refreshes - before.3,
         };
-        self.state = st;
         Ok(report)
     }
 
