@@ -315,6 +315,8 @@ const RANGE_ENDS: [f64; 2] = [
     TABLE_RANGES[0].start + TABLE_RANGES[0].count as f64 * TABLE_RANGES[0].step,
     TABLE_RANGES[1].start + TABLE_RANGES[1].count as f64 * TABLE_RANGES[1].step,
 ];
+// The search switches to the last range where `FAR_RANGE_START` says it starts.
+const _: () = assert!(RANGE_ENDS[1] == FAR_RANGE_START && TABLE_RANGES[2].start == FAR_RANGE_START);
 const RANGE_FIRSTS: [usize; 3] = [
     0,
     TABLE_RANGES[0].count,

@@ -940,19 +940,22 @@ impl FilmSolver {
     /// The Gauss-point pass's outputs (as [`Self::film_kernel_bits`], without the
     /// solve) compiled for the baseline ISA with fused multiply-adds or not, with the
     /// far-range chunks taking their own pass or the general one (`far_chunks`), and how
-    /// many chunks took the far pass of how many (test of that pass).
+    /// many chunks took the far pass of how many (test of that pass). `deflection`: an
+    /// elastic δ and ∂δ/∂y′ at the Gauss points, as the elastic skirt passes them.
     #[cfg(test)]
     pub(super) fn gauss_pass_bits(
         &mut self,
         k: &SkirtKinematics,
         fused: bool,
         far_chunks: bool,
+        deflection: Option<(&[f64], &[f64])>,
     ) -> (Vec<u64>, usize, usize) {
+        let d = deflection;
         let load = match (fused, far_chunks) {
-            (true, true) => self.evaluate_film_body::<false, true, true, true>(k, None),
-            (true, false) => self.evaluate_film_body::<false, true, true, false>(k, None),
-            (false, true) => self.evaluate_film_body::<false, true, false, true>(k, None),
-            (false, false) => self.evaluate_film_body::<false, true, false, false>(k, None),
+            (true, true) => self.evaluate_film_body::<false, true, true, true>(k, d),
+            (true, false) => self.evaluate_film_body::<false, true, true, false>(k, d),
+            (false, true) => self.evaluate_film_body::<false, true, false, true>(k, d),
+            (false, false) => self.evaluate_film_body::<false, true, false, false>(k, d),
         };
         let mut bits: Vec<u64> = [
             load.lateral_n,
@@ -976,8 +979,14 @@ impl FilmSolver {
         ] {
             bits.extend(field.iter().map(|v| v.to_bits()));
         }
-        let chunks = self.gauss.y_m.len().div_ceil(GAUSS_CHUNK);
+        let chunks = self.gauss_point_count().div_ceil(GAUSS_CHUNK);
         (bits, self.far_chunks, chunks)
+    }
+
+    /// Gauss points of the mesh (the length of the pass's per-point arrays).
+    #[cfg(test)]
+    pub(super) fn gauss_point_count(&self) -> usize {
+        self.gauss.y_m.len()
     }
 
     /// `FAR` true: chunks wholly in the flow-factor table's last range take the short

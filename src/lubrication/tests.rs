@@ -217,9 +217,9 @@ fn avx2_fma_film_kernels_are_bit_for_bit_the_same_arithmetic_on_the_baseline_isa
 
 /// The Gauss-point pass's short pass for chunks wholly in the flow-factor table's last
 /// range (H > 80.5: φx = φc = φfp = 1, φfs = 0, no contact) gives the general pass's
-/// numbers bit for bit, fused and unfused: at a centred skirt (every chunk far), a
-/// cavitating state and a near-contact one (chunks of both kinds), sliding either way
-/// and at rest.
+/// numbers bit for bit, fused and unfused, rigid and with an elastic deflection: at a
+/// centred skirt (every chunk far), a cavitating state and a near-contact one (chunks of
+/// both kinds), sliding either way and at rest.
 #[test]
 fn far_range_chunks_give_the_general_passs_bits() {
     let states = [
@@ -228,18 +228,25 @@ fn far_range_chunks_give_the_general_passs_bits() {
         kin(49.5e-6, 45e-6, -0.02, 0.03, -12.0),
         kin(30e-6, -25e-6, 0.0, 0.0, 0.0),
     ];
+    let n = solver().gauss_point_count();
+    // A deflection of a few µm that varies from point to point (it moves some points
+    // across the range's start).
+    let delta: Vec<f64> = (0..n).map(|i| 4e-6 * (0.37 * i as f64).sin()).collect();
+    let slope: Vec<f64> = (0..n).map(|i| 1e-4 * (0.11 * i as f64).cos()).collect();
     let mut seen = (false, false, false);
     for k in states {
-        for fused in [false, true] {
-            let (general, none, _) = solver().gauss_pass_bits(&k, fused, false);
-            let (short, far, chunks) = solver().gauss_pass_bits(&k, fused, true);
-            assert_eq!(none, 0);
-            assert_eq!(general.len(), short.len());
-            let differ = general.iter().zip(&short).filter(|(a, b)| a != b).count();
-            assert_eq!(differ, 0, "{differ} values differ at {k:?}, fused {fused}");
-            seen.0 |= far == chunks;
-            seen.1 |= far > 0 && far < chunks;
-            seen.2 |= far == 0;
+        for deflection in [None, Some((&delta[..], &slope[..]))] {
+            for fused in [false, true] {
+                let pass = |far| solver().gauss_pass_bits(&k, fused, far, deflection);
+                let ((general, none, _), (short, far, chunks)) = (pass(false), pass(true));
+                assert_eq!(none, 0);
+                assert_eq!(general.len(), short.len());
+                let differ = general.iter().zip(&short).filter(|(a, b)| a != b).count();
+                assert_eq!(differ, 0, "{differ} values differ at {k:?}, fused {fused}");
+                seen.0 |= far == chunks;
+                seen.1 |= far > 0 && far < chunks;
+                seen.2 |= far == 0;
+            }
         }
     }
     assert!(
