@@ -904,28 +904,7 @@ impl FilmSolver {
             Some(false) => self.evaluate_film_body::<false, true, false, true>(k, None),
             None => self.evaluate_film::<false, true>(k, None),
         };
-        let mut bits: Vec<u64> = [
-            load.lateral_n,
-            load.moment_nm,
-            load.friction_viscous_n,
-            load.friction_contact_n,
-        ]
-        .iter()
-        .map(|v| v.to_bits())
-        .collect();
-        let g = &self.inputs;
-        for field in [
-            &g.coefficient,
-            &g.source,
-            &g.flux,
-            &g.squeeze_top,
-            &g.squeeze_bottom,
-            &self.poiseuille_weight,
-            &self.contact_load,
-            &self.couette_shear,
-        ] {
-            bits.extend(field.iter().map(|v| v.to_bits()));
-        }
+        let mut bits = self.gauss_pass_output_bits(&load);
         match reference {
             Some(fused) => self.system.assemble_baseline(&self.inputs, fused),
             None => self.system.assemble(&self.inputs),
@@ -957,17 +936,23 @@ impl FilmSolver {
             (false, true) => self.evaluate_film_body::<false, true, false, true>(k, d),
             (false, false) => self.evaluate_film_body::<false, true, false, false>(k, d),
         };
-        let mut bits: Vec<u64> = [
+        let bits = self.gauss_pass_output_bits(&load);
+        let chunks = self.gauss_point_count().div_ceil(GAUSS_CHUNK);
+        (bits, self.far_chunks, chunks)
+    }
+
+    /// The bits of a Gauss pass's `load` and of every per-point output it wrote (the
+    /// Reynolds inputs, the Poiseuille, contact and Couette weights).
+    #[cfg(test)]
+    fn gauss_pass_output_bits(&self, load: &PressureFreeLoad) -> Vec<u64> {
+        let g = &self.inputs;
+        let loads = [
             load.lateral_n,
             load.moment_nm,
             load.friction_viscous_n,
             load.friction_contact_n,
-        ]
-        .iter()
-        .map(|v| v.to_bits())
-        .collect();
-        let g = &self.inputs;
-        for field in [
+        ];
+        let fields = [
             &g.coefficient,
             &g.source,
             &g.flux,
@@ -976,11 +961,12 @@ impl FilmSolver {
             &self.poiseuille_weight,
             &self.contact_load,
             &self.couette_shear,
-        ] {
-            bits.extend(field.iter().map(|v| v.to_bits()));
-        }
-        let chunks = self.gauss_point_count().div_ceil(GAUSS_CHUNK);
-        (bits, self.far_chunks, chunks)
+        ];
+        loads
+            .iter()
+            .chain(fields.into_iter().flatten())
+            .map(|v| v.to_bits())
+            .collect()
     }
 
     /// Gauss points of the mesh (the length of the pass's per-point arrays).
