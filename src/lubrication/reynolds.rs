@@ -60,6 +60,11 @@ pub struct GaussInputs {
     pub squeeze_top: Vec<f64>,
     /// Squeeze source per unit ė_b [1].
     pub squeeze_bottom: Vec<f64>,
+    /// Per element: its four points' squeeze sources are exactly those given to
+    /// [`ReynoldsSystem::set_fixed_squeeze`], so the banded assembly takes the element's
+    /// squeeze right-hand sides precomputed from there (the same bits) instead of
+    /// summing them again. All false from [`Self::zeros`].
+    pub fixed_squeeze: Vec<bool>,
 }
 
 impl GaussInputs {
@@ -71,6 +76,7 @@ impl GaussInputs {
             flux: vec![0.0; n],
             squeeze_top: vec![0.0; n],
             squeeze_bottom: vec![0.0; n],
+            fixed_squeeze: vec![false; n / 4],
         }
     }
 }
@@ -297,6 +303,18 @@ impl ReynoldsSystem {
         })
     }
 
+    /// Sets the squeeze sources per unit ė_t and ė_b [1] at every Gauss point that
+    /// elements flagged in [`GaussInputs::fixed_squeeze`] have (the far-range values of
+    /// the film solver, which depend on the geometry only): the banded backend keeps
+    /// each element's squeeze right-hand sides from them; the sparse one sums the
+    /// sources as always. `false` (nothing set) if a length does not match the mesh.
+    pub fn set_fixed_squeeze(&mut self, top: &[f64], bottom: &[f64]) -> bool {
+        match &mut self.backend {
+            Backend::Band(s) => s.set_fixed_squeeze(top, bottom),
+            Backend::Sparse(_) => true,
+        }
+    }
+
     /// Assembles K (values only) and the three right-hand sides from Gauss-point inputs.
     pub fn assemble(&mut self, g: &GaussInputs) {
         forward!(mut self, s => s.assemble(g))
@@ -309,6 +327,20 @@ impl ReynoldsSystem {
         match &mut self.backend {
             Backend::Band(s) => s.assemble_baseline(g, fused),
             Backend::Sparse(s) => s.assemble(g),
+        }
+    }
+
+    /// The bits of the banded backend's assembled K and right-hand sides b0, b_top and
+    /// b_bottom (empty for the sparse backend; test of the assembly's shortcuts).
+    #[cfg(test)]
+    pub(super) fn assembled_bits(&self) -> Vec<u64> {
+        match &self.backend {
+            Backend::Band(s) => [&s.k_band, &s.b0, &s.b_top, &s.b_bottom]
+                .into_iter()
+                .flatten()
+                .map(|v| v.to_bits())
+                .collect(),
+            Backend::Sparse(_) => Vec::new(),
         }
     }
 
@@ -411,6 +443,9 @@ struct BandSystem {
     /// Element right-hand sides b0, b_top, b_bottom (and a zero lane) of each element
     /// node (4 per element).
     rhs_element: Vec<[f64; 4]>,
+    /// Per element the b_top and b_bottom parts of [`ReynoldsSystem::set_fixed_squeeze`]'s
+    /// sources (empty until it is called).
+    fixed_squeeze_rhs: Arc<[[[f64; 4]; 2]]>,
     /// Assembled K, lower band (unmodified by cavitation); entries no element reaches
     /// stay zero.
     k_band: Vec<f64>,
@@ -736,6 +771,7 @@ impl BandSystem {
             rhs_gather,
             k_element: vec![0.0; 10 * ne],
             rhs_element: vec![[0.0; 4]; 4 * ne],
+            fixed_squeeze_rhs: Arc::new([]),
             k_band: vec![0.0; base],
             l_band: vec![0.0; base],
             inv_diag: vec![0.0; n],
@@ -776,6 +812,31 @@ impl BandSystem {
     /// Unknown indices of element `e` ([`NO_DOF`] on edges).
     pub fn element_dofs(&self, e: usize) -> &[u32; 4] {
         &self.element_dofs[e]
+    }
+
+    /// See [`ReynoldsSystem::set_fixed_squeeze`]: each element's b_top and b_bottom
+    /// parts by the assembly's own sums (the same operations in the same order, none
+    /// fused in either instance, so the same bits).
+    fn set_fixed_squeeze(&mut self, top: &[f64], bottom: &[f64]) -> bool {
+        let ne = self.element_patch.len();
+        if top.len() != 4 * ne || bottom.len() != 4 * ne {
+            return false;
+        }
+        let parts = self.element_patch.iter().enumerate().map(|(e, &patch)| {
+            let t = &self.tables[patch as usize];
+            let (mut t_e, mut m_e) = ([0.0f64; 4], [0.0f64; 4]);
+            for q in 0..4 {
+                let (st, sb) = (top[4 * e + q], bottom[4 * e + q]);
+                for a in 0..4 {
+                    let m = t.mass[q][a];
+                    t_e[a] -= st * m;
+                    m_e[a] -= sb * m;
+                }
+            }
+            [t_e, m_e]
+        });
+        self.fixed_squeeze_rhs = parts.collect();
+        true
     }
 
     /// Assembles K (values only) and the three right-hand sides from Gauss-point inputs
@@ -821,26 +882,46 @@ impl BandSystem {
             .zip(g.flux[..q].chunks_exact(4))
             .zip(g.squeeze_top[..q].chunks_exact(4))
             .zip(g.squeeze_bottom[..q].chunks_exact(4));
-        for (((((((&patch, ke), rhs), cq), fq), flq), stq), sbq) in elements {
+        // Elements flagged fixed take their squeeze parts from `fixed_squeeze_rhs`.
+        let fixed_rhs = &self.fixed_squeeze_rhs[..];
+        let fixed_flags = match fixed_rhs.len() == ne && g.fixed_squeeze.len() >= ne {
+            true => &g.fixed_squeeze[..ne],
+            false => &[][..],
+        };
+        for (e, (((((((&patch, ke), rhs), cq), fq), flq), stq), sbq)) in elements.enumerate() {
             let t = &self.tables[patch as usize];
             let mut k_e = [0.0f64; 10];
             let mut b_e = [0.0f64; 4];
             let mut t_e = [0.0f64; 4];
             let mut m_e = [0.0f64; 4];
-            for q in 0..4 {
-                let (c, f, fl, st, sb) = (cq[q], fq[q], flq[q], stq[q], sbq[q]);
-                let (mass, dn_dy) = (&t.mass[q], &t.dn_dy_weighted[q]);
-                for a in 0..4 {
-                    let m = mass[a];
-                    b_e[a] += -f * m + fl * dn_dy[a];
-                    t_e[a] -= st * m;
-                    m_e[a] -= sb * m;
+            // Lower triangle only (the tables are exactly symmetric). Fused in the AVX2
+            // + FMA instance; the right-hand sides are not (fused, the compiler no
+            // longer vectorised their loop over the nodes: more instructions).
+            if fixed_flags.get(e) == Some(&true) {
+                for q in 0..4 {
+                    let (c, f, fl) = (cq[q], fq[q], flq[q]);
+                    let (mass, dn_dy) = (&t.mass[q], &t.dn_dy_weighted[q]);
+                    for a in 0..4 {
+                        b_e[a] += -f * mass[a] + fl * dn_dy[a];
+                    }
+                    for (k, s) in k_e.iter_mut().zip(&t.stiffness_lower[q]) {
+                        *k = madd::<F>(c, *s, *k);
+                    }
                 }
-                // Lower triangle only (the tables are exactly symmetric). Fused in the
-                // AVX2 + FMA instance; the right-hand sides are not (fused, the compiler
-                // no longer vectorised their loop over the nodes: more instructions).
-                for (k, s) in k_e.iter_mut().zip(&t.stiffness_lower[q]) {
-                    *k = madd::<F>(c, *s, *k);
+                [t_e, m_e] = fixed_rhs[e];
+            } else {
+                for q in 0..4 {
+                    let (c, f, fl, st, sb) = (cq[q], fq[q], flq[q], stq[q], sbq[q]);
+                    let (mass, dn_dy) = (&t.mass[q], &t.dn_dy_weighted[q]);
+                    for a in 0..4 {
+                        let m = mass[a];
+                        b_e[a] += -f * m + fl * dn_dy[a];
+                        t_e[a] -= st * m;
+                        m_e[a] -= sb * m;
+                    }
+                    for (k, s) in k_e.iter_mut().zip(&t.stiffness_lower[q]) {
+                        *k = madd::<F>(c, *s, *k);
+                    }
                 }
             }
             ke.copy_from_slice(&k_e);

@@ -407,7 +407,7 @@ impl FilmSolver {
             p.mesh_circumferential_count(),
             p.mesh_axial_count(),
         );
-        let system = ReynoldsSystem::new(&mesh, ax, 1.0)?;
+        let mut system = ReynoldsSystem::new(&mesh, ax, 1.0)?;
         let geometry = SkirtGeometry::from_parameters(p)
             .with_table(profile, p.skirt_half_angle)
             .with_bore(bore.clone());
@@ -435,6 +435,22 @@ impl FilmSolver {
             g.weight_m2
                 .push(system.tables(system.element_patch(gi / 4)).weight_m2);
             g.axial_fraction.push(y / geometry.length_m);
+        }
+        // The squeeze sources of the Gauss pass's far-range chunks (their formula there:
+        // the assembly reuses its sums over them, `GaussInputs::fixed_squeeze`).
+        let (far_top, far_bottom): (Vec<f64>, Vec<f64>) = g
+            .cos_alpha
+            .iter()
+            .zip(&g.axial_fraction)
+            .map(|(&cos_a, &frac)| {
+                let [t, b] = far_squeeze(cos_a, frac);
+                (t, b)
+            })
+            .unzip();
+        if !system.set_fixed_squeeze(&far_top, &far_bottom) {
+            return Err(SkirtError::LinearSolve(
+                "squeeze sources do not match the mesh".into(),
+            ));
         }
         let weights = PressureWeights::new(&mesh, &system, p.piston_radius, p.pin_height);
         let sigma = p.composite_roughness();
@@ -969,6 +985,31 @@ impl FilmSolver {
             .collect()
     }
 
+    /// The bits of the assembled Reynolds system after the production Gauss pass at `k`
+    /// (AVX2 + FMA where the CPU has it), assembled by the production instance
+    /// (`isa` None) or the baseline ISA's, fused or not (`Some(fused)`), with the far
+    /// chunks' elements flagged [`GaussInputs::fixed_squeeze`] as the pass leaves them
+    /// (`fixed`) or every flag cleared; and how many elements were flagged.
+    #[cfg(test)]
+    pub(super) fn assembly_bits(
+        &mut self,
+        k: &SkirtKinematics,
+        isa: Option<bool>,
+        fixed: bool,
+        deflection: Option<(&[f64], &[f64])>,
+    ) -> (Vec<u64>, usize) {
+        self.evaluate_gauss_points(k, deflection);
+        let flagged = self.inputs.fixed_squeeze.iter().filter(|&&f| f).count();
+        if !fixed {
+            self.inputs.fixed_squeeze.fill(false);
+        }
+        match isa {
+            Some(fused) => self.system.assemble_baseline(&self.inputs, fused),
+            None => self.system.assemble(&self.inputs),
+        }
+        (self.system.assembled_bits(), flagged)
+    }
+
     /// Gauss points of the mesh (the length of the pass's per-point arrays).
     #[cfg(test)]
     pub(super) fn gauss_point_count(&self) -> usize {
@@ -1022,6 +1063,9 @@ impl FilmSolver {
             &mut inputs.squeeze_bottom[..n],
             &mut self.poiseuille_weight[..n],
         );
+        // Whole elements per chunk, so a chunk's flags are its elements'.
+        const { assert!(GAUSS_CHUNK.is_multiple_of(4)) };
+        let fixed_squeeze = &mut inputs.fixed_squeeze[..n / 4];
         let (liner_m, liner_slope): (&[f64], &[f64]) = match (&self.liner, LINER) {
             (Some(l), true) => (&l.deviation_m[..n], &l.slope[..n]),
             _ => (&[], &[]),
@@ -1043,24 +1087,39 @@ impl FilmSolver {
             let mut ratio = [0.0f64; GAUSS_CHUNK];
             let mut gap = [0.0f64; GAUSS_CHUNK];
             let mut slope = [0.0f64; GAUSS_CHUNK];
-            for j in 0..m {
-                let i = start + j;
-                let (cos_a, y) = (cos_alpha[i], y_m[i]);
-                let e = madd::<F>(de_dy, y, k.e_top_m);
-                let (d, d_dy) = deflection.map_or((0.0, 0.0), |(d, dy)| (d[i], dy[i]));
-                let mut h = madd::<F>(-e, cos_a, c + profile_m[i]) + d;
-                if LINER {
-                    h += liner_m[i];
+            {
+                // Every slice m long (a rigid skirt's deflection is zeros: the same + 0),
+                // so the loop needs no bounds checks and runs as vector code.
+                let ch = start..end;
+                let (cos_c, y_c) = (&cos_alpha[ch.clone()], &y_m[ch.clone()]);
+                let (prof_c, pslope_c) = (&profile_m[ch.clone()], &profile_slope[ch.clone()]);
+                let (d_c, d_dy_c) = match deflection {
+                    Some((d, dy)) => (&d[ch.clone()], &dy[ch.clone()]),
+                    None => (&NO_DEFLECTION[..m], &NO_DEFLECTION[..m]),
+                };
+                let (liner_c, lslope_c) = if LINER {
+                    (&liner_m[ch.clone()], &liner_slope[ch])
+                } else {
+                    (&[][..], &[][..])
+                };
+                let (ratio_c, gap_c, slope_c) = (&mut ratio[..m], &mut gap[..m], &mut slope[..m]);
+                for j in 0..m {
+                    let (cos_a, y) = (cos_c[j], y_c[j]);
+                    let e = madd::<F>(de_dy, y, k.e_top_m);
+                    let mut h = madd::<F>(-e, cos_a, c + prof_c[j]) + d_c[j];
+                    if LINER {
+                        h += liner_c[j];
+                    }
+                    // H = h/σ, shared by the flow factors and the asperity contact.
+                    ratio_c[j] = h * inv_sigma;
+                    gap_c[j] = h;
+                    let mut dh_dy = madd::<F>(-de_dy, cos_a, pslope_c[j]) + d_dy_c[j];
+                    if LINER {
+                        // skirt-fixed wedge minus liner-fixed wedge (module docs)
+                        dh_dy -= lslope_c[j];
+                    }
+                    slope_c[j] = dh_dy;
                 }
-                // H = h/σ, shared by the flow factors and the asperity contact.
-                ratio[j] = h * inv_sigma;
-                gap[j] = h;
-                let mut dh_dy = madd::<F>(-de_dy, cos_a, profile_slope[i]) + d_dy;
-                if LINER {
-                    // skirt-fixed wedge minus liner-fixed wedge (module docs)
-                    dh_dy -= liner_slope[i];
-                }
-                slope[j] = dh_dy;
             }
             // The factors in one array each (a chunk of structs went through a stack
             // temporary whose copy stalled on store forwarding).
@@ -1080,6 +1139,8 @@ impl FilmSolver {
                 table.intervals(&ratio, &mut index, &mut local);
                 if FAR && table.all_far(&index[..m]) {
                     far_chunks += 1;
+                    // `far_squeeze` below at each point (set at construction).
+                    fixed_squeeze[start / 4..end / 4].fill(true);
                     // Every point of the chunk is in the table's last range (H > 80.5,
                     // most of a hydrodynamic skirt): φx = φc = φfp = 1, φfs = 0 and no
                     // asperity contact there, exactly, so the general passes below reduce
@@ -1093,26 +1154,41 @@ impl FilmSolver {
                     }
                     let mut dfy_v = [0.0f64; GAUSS_CHUNK];
                     let mut dm = [0.0f64; GAUSS_CHUNK];
+                    // Every slice m long, so the loop needs no bounds checks and runs
+                    // as vector code.
+                    let c = start..end;
+                    let (cos_c, frac_c) = (&cos_alpha[c.clone()], &fraction[c.clone()]);
+                    let (w_c, lever_c) = (&weight[c.clone()], &lever[c.clone()]);
+                    let (gap_c, slope_c) = (&gap[..m], &slope[..m]);
+                    let (phi_s_c, phi_f_c) = (&phi_s[..m], &phi_f[..m]);
+                    let (coef_c, source_c) = (&mut coefficient[c.clone()], &mut source[c.clone()]);
+                    let (flux_c, top_c) = (&mut flux[c.clone()], &mut squeeze_top[c.clone()]);
+                    let (bottom_c, pois_c) =
+                        (&mut squeeze_bottom[c.clone()], &mut poiseuille[c.clone()]);
+                    let (contact_c, shear_c) =
+                        (&mut contact_load[c.clone()], &mut couette_shear[c]);
+                    let (dfy_c, dm_c) = (&mut dfy_v[..m], &mut dm[..m]);
                     for j in 0..m {
-                        let i = start + j;
-                        let (h, cos_a, frac, w) = (gap[j], cos_alpha[i], fraction[i], weight[i]);
-                        coefficient[i] = h * h * h * inv_12mu;
-                        source[i] = 0.5 * u * slope[j];
-                        flux[i] = -0.5 * u * sigma * phi_s[j];
-                        squeeze_top[i] = -cos_a * (1.0 - frac);
-                        squeeze_bottom[i] = -cos_a * frac;
-                        poiseuille[i] = 0.5 * h * w;
-                        contact_load[i] = contact_pa * 0.0 * w;
-                        let shear = -u * mu * phi_f[j] / h * w;
-                        couette_shear[i] = shear;
-                        dfy_v[j] = shear;
-                        dm[j] = lever[i] * shear;
+                        let (h, cos_a, frac, w) = (gap_c[j], cos_c[j], frac_c[j], w_c[j]);
+                        coef_c[j] = h * h * h * inv_12mu;
+                        source_c[j] = 0.5 * u * slope_c[j];
+                        flux_c[j] = -0.5 * u * sigma * phi_s_c[j];
+                        [top_c[j], bottom_c[j]] = far_squeeze(cos_a, frac);
+                        pois_c[j] = 0.5 * h * w;
+                        contact_c[j] = contact_pa * 0.0 * w;
+                        let shear = -u * mu * phi_f_c[j] / h * w;
+                        shear_c[j] = shear;
+                        dfy_c[j] = shear;
+                        dm_c[j] = lever_c[j] * shear;
                     }
                     out.moment_nm += lane_sum(&dm);
                     out.friction_viscous_n += lane_sum(&dfy_v);
                     start = end;
                     continue;
                 }
+            }
+            if REYNOLDS {
+                fixed_squeeze[start / 4..end / 4].fill(false);
             }
             for j in 0..m {
                 let ff = if REYNOLDS {
@@ -1135,36 +1211,52 @@ impl FilmSolver {
             let mut dfy_v = [0.0f64; GAUSS_CHUNK];
             let mut dfy_c = [0.0f64; GAUSS_CHUNK];
             let mut dm = [0.0f64; GAUSS_CHUNK];
-            for j in 0..m {
-                let i = start + j;
-                let h = gap[j];
-                let cos_a = cos_alpha[i];
-                let (hr, dh_dy, sq) = if h > h_floor {
-                    (h, slope[j], -cos_a)
-                } else {
-                    (h_floor, 0.0, 0.0)
-                };
-                if REYNOLDS {
-                    let frac = fraction[i];
-                    coefficient[i] = phi_x[j] * hr * hr * hr * inv_12mu;
-                    source[i] = 0.5 * u * phi_c[j] * dh_dy;
-                    flux[i] = -0.5 * u * sigma * phi_s[j];
-                    squeeze_top[i] = phi_c[j] * sq * (1.0 - frac);
-                    squeeze_bottom[i] = phi_c[j] * sq * frac;
+            {
+                // Every slice m long, so the loop needs no bounds checks.
+                let ch = start..end;
+                let (cos_c, frac_c) = (&cos_alpha[ch.clone()], &fraction[ch.clone()]);
+                let (w_c, lever_c, y_c) =
+                    (&weight[ch.clone()], &lever[ch.clone()], &y_m[ch.clone()]);
+                let (gap_c, slope_c, f52_c) = (&gap[..m], &slope[..m], &f52[..m]);
+                let (px, ps, pc_) = (&phi_x[..m], &phi_s[..m], &phi_c[..m]);
+                let (pf, pfs, pfp) = (&phi_f[..m], &phi_fs[..m], &phi_fp[..m]);
+                let (coef_c, source_c) = (&mut coefficient[ch.clone()], &mut source[ch.clone()]);
+                let (flux_c, top_c) = (&mut flux[ch.clone()], &mut squeeze_top[ch.clone()]);
+                let (bottom_c, pois_c) =
+                    (&mut squeeze_bottom[ch.clone()], &mut poiseuille[ch.clone()]);
+                let (contact_c, shear_c) = (&mut contact_load[ch.clone()], &mut couette_shear[ch]);
+                let (dfx_c, dfy_v_c) = (&mut dfx[..m], &mut dfy_v[..m]);
+                let (dfy_c_c, dm_c) = (&mut dfy_c[..m], &mut dm[..m]);
+                for j in 0..m {
+                    let h = gap_c[j];
+                    let cos_a = cos_c[j];
+                    let (hr, dh_dy, sq) = if h > h_floor {
+                        (h, slope_c[j], -cos_a)
+                    } else {
+                        (h_floor, 0.0, 0.0)
+                    };
+                    if REYNOLDS {
+                        let frac = frac_c[j];
+                        coef_c[j] = px[j] * hr * hr * hr * inv_12mu;
+                        source_c[j] = 0.5 * u * pc_[j] * dh_dy;
+                        flux_c[j] = -0.5 * u * sigma * ps[j];
+                        top_c[j] = pc_[j] * sq * (1.0 - frac);
+                        bottom_c[j] = pc_[j] * sq * frac;
+                    }
+                    let w = w_c[j];
+                    pois_c[j] = pfp[j] * 0.5 * hr * w;
+                    // Asperity normal force and moment (force balance in `forces`).
+                    let pc = contact_pa * f52_c[j] * w;
+                    contact_c[j] = pc;
+                    dfx_c[j] = -pc * cos_a;
+                    // Couette shear and asperity friction along +y on the piston.
+                    let shear = -u * mu * (pf[j] + pfs[j]) / hr * w;
+                    shear_c[j] = shear;
+                    dfy_v_c[j] = shear;
+                    let fc = -boundary_friction * sliding * pc;
+                    dfy_c_c[j] = fc;
+                    dm_c[j] = madd::<F>(y_c[j] - ap, dfx_c[j], lever_c[j] * (shear + fc));
                 }
-                let w = weight[i];
-                poiseuille[i] = phi_fp[j] * 0.5 * hr * w;
-                // Asperity normal force and moment (force balance in `forces`).
-                let pc = contact_pa * f52[j] * w;
-                contact_load[i] = pc;
-                dfx[j] = -pc * cos_a;
-                // Couette shear and asperity friction along +y on the piston.
-                let shear = -u * mu * (phi_f[j] + phi_fs[j]) / hr * w;
-                couette_shear[i] = shear;
-                dfy_v[j] = shear;
-                let fc = -boundary_friction * sliding * pc;
-                dfy_c[j] = fc;
-                dm[j] = madd::<F>(y_m[i] - ap, dfx[j], lever[i] * (shear + fc));
             }
             // The sums in four interleaved lanes (a fixed order, so reproducible; one
             // running sum per load was a chain of dependent additions through memory).
@@ -1181,6 +1273,16 @@ impl FilmSolver {
 
 /// Gauss points per chunk of [`FilmSolver::evaluate_gauss_points`]'s passes.
 const GAUSS_CHUNK: usize = 32;
+
+/// The squeeze sources per unit ė_t and ė_b [1] at a Gauss point where φc = 1 and
+/// h > h_floor (the far range) at cos α and axial fraction y/L.
+#[inline(always)]
+fn far_squeeze(cos_a: f64, frac: f64) -> [f64; 2] {
+    [-cos_a * (1.0 - frac), -cos_a * frac]
+}
+
+/// A rigid skirt's elastic deflection and its slope over one chunk.
+const NO_DEFLECTION: [f64; GAUSS_CHUNK] = [0.0; GAUSS_CHUNK];
 
 // The far-range pass of `evaluate_film_body` takes h > h_floor and no asperity contact
 // for H above the table's last range start.

@@ -256,6 +256,42 @@ fn far_range_chunks_give_the_general_passs_bits() {
 }
 
 #[test]
+fn fixed_squeeze_elements_assemble_the_same_bits() {
+    // The far chunks' elements take their squeeze right-hand sides precomputed
+    // (`GaussInputs::fixed_squeeze`): K and every right-hand side bit for bit as when
+    // the assembly sums them, in each instance, at states with all, some and no
+    // elements flagged (the states of the far-pass test).
+    let states = [
+        kin(0.0, 0.0, 0.0, 0.0, 7.0),
+        cavitating_case(),
+        kin(49.5e-6, 45e-6, -0.02, 0.03, -12.0),
+        kin(30e-6, -25e-6, 0.0, 0.0, 0.0),
+    ];
+    let n = solver().gauss_point_count();
+    let elements = n / 4;
+    let delta: Vec<f64> = (0..n).map(|i| 4e-6 * (0.37 * i as f64).sin()).collect();
+    let slope: Vec<f64> = (0..n).map(|i| 1e-4 * (0.11 * i as f64).cos()).collect();
+    let mut seen = (false, false);
+    for k in states {
+        for deflection in [None, Some((&delta[..], &slope[..]))] {
+            for isa in [None, Some(false), Some(true)] {
+                let run = |fixed| solver().assembly_bits(&k, isa, fixed, deflection);
+                let ((summed, _), (reused, flagged)) = (run(false), run(true));
+                assert!(!summed.is_empty());
+                let differ = summed.iter().zip(&reused).filter(|(a, b)| a != b).count();
+                assert_eq!(differ, 0, "{differ} entries differ at {k:?}, {isa:?}");
+                seen.0 |= flagged == elements;
+                seen.1 |= flagged > 0 && flagged < elements;
+            }
+        }
+    }
+    assert!(
+        seen.0 && seen.1,
+        "states with all and some elements flagged: {seen:?}"
+    );
+}
+
+#[test]
 fn concentric_skirt_without_motion_carries_no_load() {
     let mut s = solver();
     let l = s.skirt_load(&kin(0.0, 0.0, 0.0, 0.0, 0.0)).unwrap();
