@@ -17,7 +17,7 @@
 use super::band::dot_f;
 use super::cpu::{madd, with_avx2_twin};
 use super::mesh::{Mesh, NO_DOF};
-use super::reynolds::ReynoldsSystem;
+use super::reynolds::{ElementView, PatchTables, ReynoldsSystem};
 
 /// Per-unknown weights of the film pressure in the lateral force and the moment of the
 /// normal force: F_x = Σ w_x,i p_i, M = Σ w_M,i p_i.
@@ -102,55 +102,171 @@ with_avx2_twin! {
             load.lateral_n = dot_f::<FUSED>(&weights.lateral_m2[..p.len()], p);
             load.moment_nm = dot_f::<FUSED>(&weights.moment_m3[..p.len()], p);
         }
-        let mut friction = [[0.0f64; 4]; N];
-        let mut moment = [[0.0f64; 4]; N];
         let view = system.elements();
-        // Gauss points 3 and 2 share ξ with 0 and 1 ([`super::mesh::gauss_points`]), so
-        // their ∂N/∂y' rows are equal bit for bit; checked, not assumed.
-        let paired = view.tables.iter().all(|t| {
-            let bits = |q: usize| t.dn_dy[q].map(f64::to_bits);
-            bits(3) == bits(0) && bits(2) == bits(1)
-        });
         let n_el = (shear_weight.len() / 4).min(view.dofs.len());
-        let (dofs, patch) = (&view.dofs[..n_el], &view.patch[..n_el]);
         let (shear_weight, friction_lever_m) = (&shear_weight[..4 * n_el], &friction_lever_m[..4 * n_el]);
-        for e in 0..n_el {
-            let t = &view.tables[patch[e] as usize];
-            let mut pe = [[0.0; 4]; N];
-            for (a, &d) in dofs[e].iter().enumerate() {
-                for f in 0..N {
-                    // 0 on an edge node (no unknown): a select, not a branch.
-                    pe[f][a] = fields[f].get(d as usize).copied().unwrap_or(0.0);
-                }
-            }
-            // ∂p/∂y' at the Gauss points: with the pairs of equal ∂N/∂y' (the bilinear
-            // element's, which depend on ξ only) once per pair, the same numbers.
-            let mut dpdy = [[0.0f64; 4]; N];
-            for q in 0..4 {
-                let d = &t.dn_dy[q];
-                for f in 0..N {
-                    dpdy[f][q] = if paired && q >= 2 {
-                        dpdy[f][3 - q]
-                    } else {
-                        let s = madd::<FUSED>(d[1], pe[f][1], d[0] * pe[f][0]);
-                        madd::<FUSED>(d[3], pe[f][3], madd::<FUSED>(d[2], pe[f][2], s))
-                    };
-                }
-            }
-            for q in 0..4 {
-                let gi = 4 * e + q;
-                for f in 0..N {
-                    let df = shear_weight[gi] * dpdy[f][q];
-                    friction[f][q] += df;
-                    moment[f][q] = madd::<FUSED>(friction_lever_m[gi], df, moment[f][q]);
-                }
-            }
-        }
+        #[cfg(target_arch = "x86_64")]
+        let (friction, moment) = if FUSED {
+            // SAFETY: FUSED is true in the AVX2 + FMA instance only, which runs only on
+            // a CPU that has both ([`with_avx2_twin`]).
+            unsafe { shear_sums_avx2(&view, shear_weight, friction_lever_m, &fields) }
+        } else {
+            shear_sums::<false, N>(&view, shear_weight, friction_lever_m, &fields)
+        };
+        #[cfg(not(target_arch = "x86_64"))]
+        let (friction, moment) = shear_sums::<false, N>(&view, shear_weight, friction_lever_m, &fields);
         for f in 0..N {
             let (a, m) = (&friction[f], &moment[f]);
             out[f].friction_n = (a[0] + a[1]) + (a[2] + a[3]);
             out[f].moment_nm += (m[0] + m[1]) + (m[2] + m[3]);
         }
         out
+    }
+}
+
+/// Per field, the Poiseuille shear Σ_e c_g ∂p/∂y' and its moment Σ_e lever_g c_g ∂p/∂y'
+/// in one lane per Gauss point g of an element (summed over the elements in order):
+/// ∂p/∂y' at g is ((∂N_0/∂y' p_0 + ∂N_1/∂y' p_1) + ∂N_2/∂y' p_2) + ∂N_3/∂y' p_3, its
+/// additions fused when `F`. `shear_weight` and `friction_lever_m` hold 4 values per
+/// element of `view` (the first elements).
+#[inline(always)]
+fn shear_sums<const F: bool, const N: usize>(
+    view: &ElementView<'_>,
+    shear_weight: &[f64],
+    friction_lever_m: &[f64],
+    fields: &[&[f64]; N],
+) -> ([[f64; 4]; N], [[f64; 4]; N]) {
+    let mut friction = [[0.0f64; 4]; N];
+    let mut moment = [[0.0f64; 4]; N];
+    let points = shear_weight
+        .chunks_exact(4)
+        .zip(friction_lever_m.chunks_exact(4));
+    let elements = view.dofs.iter().zip(view.patch).zip(points);
+    for ((dofs, &patch), (sw, lever)) in elements {
+        let d = &view.tables[patch as usize].dn_dy;
+        for f in 0..N {
+            // 0 on an edge node (no unknown): a select, not a branch.
+            let p = dofs.map(|a| fields[f].get(a as usize).copied().unwrap_or(0.0));
+            for q in 0..4 {
+                let s = madd::<F>(d[q][1], p[1], d[q][0] * p[0]);
+                let dpdy = madd::<F>(d[q][3], p[3], madd::<F>(d[q][2], p[2], s));
+                let df = sw[q] * dpdy;
+                friction[f][q] += df;
+                moment[f][q] = madd::<F>(lever[q], df, moment[f][q]);
+            }
+        }
+    }
+    (friction, moment)
+}
+
+/// [`shear_sums`] with `F` true in AVX2 + FMA vectors, one lane per Gauss point: the
+/// same operations on each lane, so the same bits.
+///
+/// # Safety
+/// The CPU must have AVX2 and FMA.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn shear_sums_avx2<const N: usize>(
+    view: &ElementView<'_>,
+    shear_weight: &[f64],
+    friction_lever_m: &[f64],
+    fields: &[&[f64]; N],
+) -> ([[f64; 4]; N], [[f64; 4]; N]) {
+    use std::arch::x86_64::*;
+    // ∂N_a/∂y' of each patch by node, one vector over the Gauss points.
+    let by_node = |t: &PatchTables| -> [__m256d; 4] {
+        let d = &t.dn_dy;
+        std::array::from_fn(|a| _mm256_set_pd(d[3][a], d[2][a], d[1][a], d[0][a]))
+    };
+    let mut friction = [_mm256_setzero_pd(); N];
+    let mut moment = [_mm256_setzero_pd(); N];
+    let points = shear_weight
+        .chunks_exact(4)
+        .zip(friction_lever_m.chunks_exact(4));
+    let elements = view.dofs.iter().zip(view.patch).zip(points);
+    let mut last_patch = u32::MAX;
+    let mut dn = [_mm256_setzero_pd(); 4];
+    for ((dofs, &patch), (sw, lever)) in elements {
+        if patch != last_patch {
+            dn = by_node(&view.tables[patch as usize]);
+            last_patch = patch;
+        }
+        // SAFETY: `sw` and `lever` are 4 long (chunks_exact).
+        let (sw, lever) = unsafe {
+            (
+                _mm256_loadu_pd(sw.as_ptr()),
+                _mm256_loadu_pd(lever.as_ptr()),
+            )
+        };
+        for f in 0..N {
+            let p = dofs.map(|a| _mm256_set1_pd(fields[f].get(a as usize).copied().unwrap_or(0.0)));
+            let s = _mm256_fmadd_pd(dn[1], p[1], _mm256_mul_pd(dn[0], p[0]));
+            let dpdy = _mm256_fmadd_pd(dn[3], p[3], _mm256_fmadd_pd(dn[2], p[2], s));
+            let df = _mm256_mul_pd(sw, dpdy);
+            friction[f] = _mm256_add_pd(friction[f], df);
+            moment[f] = _mm256_fmadd_pd(lever, df, moment[f]);
+        }
+    }
+    let lanes = |v: __m256d| {
+        let mut out = [0.0f64; 4];
+        // SAFETY: `out` holds 4 values.
+        unsafe { _mm256_storeu_pd(out.as_mut_ptr(), v) };
+        out
+    };
+    (friction.map(lanes), moment.map(lanes))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The AVX2 lanes against the scalar sums with fused multiply-adds, bit for bit, on
+    /// a skirt mesh with edge nodes, zero and signed-zero pressures and one and two
+    /// fields.
+    #[test]
+    fn shear_sums_lanes_match_the_scalar_sums() {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+        {
+            let mesh = Mesh::skirt(0.0415, 0.055, 0.6, 7, 9);
+            let system = ReynoldsSystem::new(&mesh, 1.0, 1.0).expect("mesh");
+            let view = system.elements();
+            let n = system.dof_count();
+            let ng = 4 * view.dofs.len();
+            let wave = |k: f64| {
+                move |i: usize| match i % 7 {
+                    0 => 0.0,
+                    1 => -0.0,
+                    _ => 1e6 * (k * i as f64).sin(),
+                }
+            };
+            let p1: Vec<f64> = (0..n).map(wave(0.37)).collect();
+            let p2: Vec<f64> = (0..n).map(wave(1.13)).collect();
+            let sw: Vec<f64> = (0..ng)
+                .map(|i| 1e-9 * (1.0 + (0.7 * i as f64).cos()))
+                .collect();
+            let lever: Vec<f64> = (0..ng).map(|i| 0.04 * (0.21 * i as f64).cos()).collect();
+            let bits = |(a, b): ([[f64; 4]; 2], [[f64; 4]; 2])| {
+                a.iter()
+                    .chain(&b)
+                    .flatten()
+                    .map(|v| v.to_bits())
+                    .collect::<Vec<_>>()
+            };
+            let fields = [&p1[..], &p2[..]];
+            let scalar = bits(shear_sums::<true, 2>(&view, &sw, &lever, &fields));
+            // SAFETY: the CPU has AVX2 and FMA (checked above).
+            let lanes = bits(unsafe { shear_sums_avx2(&view, &sw, &lever, &fields) });
+            assert_eq!(scalar, lanes);
+            assert!(scalar.iter().any(|&b| b != 0));
+            let one = |v: ([[f64; 4]; 1], [[f64; 4]; 1])| [v.0[0], v.1[0]];
+            let scalar = one(shear_sums::<true, 1>(&view, &sw, &lever, &[&p2]));
+            // SAFETY: as above.
+            let lanes = one(unsafe { shear_sums_avx2(&view, &sw, &lever, &[&p2]) });
+            assert_eq!(
+                scalar.map(|r| r.map(f64::to_bits)),
+                lanes.map(|r| r.map(f64::to_bits))
+            );
+        }
     }
 }
