@@ -640,6 +640,36 @@ impl FlowFactorTable {
         horner::<2, F>(&self.far[f], t)
     }
 
+    /// [`Self::far_cubics`]`::<true>` of the points `..m` of a chunk (their `index` and
+    /// `local` from [`Self::intervals`], every one in the far range: [`Self::all_far`]),
+    /// written as Φs · `vr_diff` into `phi_s` and φf into `phi_f`: each point's two
+    /// cubics in the two lanes of one vector, the same fused Horner steps, so the same
+    /// bits.
+    ///
+    /// # Safety
+    /// The CPU must have AVX2 and FMA.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    pub unsafe fn far_cubics_avx2<const N: usize>(
+        &self,
+        (index, local): (&[u32; N], &[f64; N]),
+        m: usize,
+        vr_diff: f64,
+        (phi_s, phi_f): (&mut [f64; N], &mut [f64; N]),
+    ) {
+        use std::arch::x86_64::*;
+        let near = self.coefficients.len();
+        for j in 0..m.min(N) {
+            let c = &self.far[index[j] as usize - near];
+            let t = _mm_set1_pd(local[j]);
+            // SAFETY: each c[p] is two f64.
+            let [c0, c1, c2, c3] = c.each_ref().map(|v| unsafe { _mm_loadu_pd(v.as_ptr()) });
+            let v = _mm_fmadd_pd(t, _mm_fmadd_pd(t, _mm_fmadd_pd(t, c3, c2), c1), c0);
+            phi_s[j] = vr_diff * _mm_cvtsd_f64(v);
+            phi_f[j] = _mm_cvtsd_f64(_mm_unpackhi_pd(v, v));
+        }
+    }
+
     /// Intervals of the first two ranges (the far range's interval `f` has index
     /// `near_intervals() + f`).
     #[inline(always)]

@@ -1146,11 +1146,24 @@ impl FilmSolver {
                     // asperity contact there, exactly, so the general passes below reduce
                     // to these, bit for bit (h > h_floor; the contact and its loads are
                     // +0, which leaves every sum as it is).
-                    let near = table.near_intervals();
-                    for j in 0..m {
-                        let [s, f] = table.far_cubics::<F>(index[j] as usize - near, local[j]);
-                        phi_s[j] = vr_diff * s;
-                        phi_f[j] = f;
+                    #[cfg(target_arch = "x86_64")]
+                    let vector = F && super::cpu::avx2_fma();
+                    #[cfg(not(target_arch = "x86_64"))]
+                    let vector = false;
+                    if vector {
+                        #[cfg(target_arch = "x86_64")]
+                        // SAFETY: the CPU has AVX2 and FMA (checked just above).
+                        unsafe {
+                            let (phi, pts) = ((&mut phi_s, &mut phi_f), (&index, &local));
+                            table.far_cubics_avx2(pts, m, vr_diff, phi);
+                        }
+                    } else {
+                        let near = table.near_intervals();
+                        for j in 0..m {
+                            let [s, f] = table.far_cubics::<F>(index[j] as usize - near, local[j]);
+                            phi_s[j] = vr_diff * s;
+                            phi_f[j] = f;
+                        }
                     }
                     let mut dfy_v = [0.0f64; GAUSS_CHUNK];
                     let mut dm = [0.0f64; GAUSS_CHUNK];
