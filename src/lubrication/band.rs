@@ -295,6 +295,114 @@ with_avx2_twin! {
     }
 }
 
+with_avx2_twin! {
+    /// [`band_solve`] of two blocks at once, of the same width and length (`x[i]` with
+    /// the factor `l[i]`, `inv_diag[i]`): each gets exactly the operations of its own
+    /// [`band_solve`], so the same bits, while the two chains from row to row (the
+    /// solve's latency) run side by side.
+    pub(super) fn band_solve_pair / band_solve_pair_avx2(
+        l: [&[f64]; 2],
+        inv_diag: [&[f64]; 2],
+        width: usize,
+        x: [&mut [f64]; 2],
+    ) {
+        dispatch_width!(width, FUSED, solve_pair_w(l, inv_diag, width, x))
+    }
+}
+
+#[inline(always)]
+fn solve_pair_w<const W: usize, const F: bool>(
+    l: [&[f64]; 2],
+    inv_diag: [&[f64]; 2],
+    width: usize,
+    x: [&mut [f64]; 2],
+) {
+    let len = inv_diag[0].len();
+    if inv_diag[1].len() != len {
+        // Not a pair: one after the other.
+        let [x0, x1] = x;
+        solve_w::<W, F>(l[0], inv_diag[0], width, x0);
+        solve_w::<W, F>(l[1], inv_diag[1], width, x1);
+        return;
+    }
+    let w = Width::<W>(width).get();
+    let stride = w + 1;
+    let x = x.map(|v| &mut v[..len]);
+    if len == 0 {
+        return;
+    }
+    // The forward and backward passes of `solve_w`, each step done for both blocks.
+    let mut prev: [f64; 2] = [x[0][0], x[1][0]];
+    for r in 1..len {
+        for b in 0..2 {
+            let (row, x) = (&l[b][r * stride..r * stride + w], &mut *x[b]);
+            let s = if r >= w {
+                dot_f::<F>(&row[..w - 1], &x[r - w..r - 1])
+            } else {
+                dot_f::<F>(&row[w - r..w - 1], &x[..r - 1])
+            };
+            prev[b] = madd::<F>(-row[w - 1], prev[b], x[r] - s);
+            x[r] = prev[b];
+        }
+    }
+    for b in 0..2 {
+        for (v, &inv) in x[b].iter_mut().zip(&inv_diag[b][..len]) {
+            *v *= inv;
+        }
+    }
+    let mut xr: [f64; 2] = [x[0][len - 1], x[1][len - 1]];
+    let mut r_end = len;
+    if W != 0 && len > W {
+        // The partial sums in registers, as in `solve_w`.
+        let mut acc = [[0.0f64; W]; 2];
+        let r_top = len - 1;
+        for b in 0..2 {
+            acc[b].copy_from_slice(&x[b][r_top - W..r_top]);
+        }
+        for r in (W..len).rev() {
+            for b in 0..2 {
+                let (row, x, acc) = (&l[b][r * stride..r * stride + W], &mut *x[b], &mut acc[b]);
+                let nx = -xr[b];
+                let next = madd::<F>(row[W - 1], nx, acc[W - 1]);
+                for k in 0..W - 1 {
+                    acc[k] = madd::<F>(row[k], nx, acc[k]);
+                }
+                x[r - 1] = next;
+                xr[b] = next;
+                if r > W {
+                    for k in (1..W).rev() {
+                        acc[k] = acc[k - 1];
+                    }
+                    acc[0] = x[r - 1 - W];
+                }
+            }
+        }
+        for b in 0..2 {
+            x[b][..W - 1].copy_from_slice(&acc[b][..W - 1]);
+        }
+        r_end = W;
+    }
+    for r in (1..r_end).rev() {
+        let m = w.min(r);
+        for b in 0..2 {
+            let (row, x) = (&l[b][r * stride..r * stride + w], &mut *x[b]);
+            let nx = -xr[b];
+            let next = madd::<F>(row[w - 1], nx, x[r - 1]);
+            if m == w {
+                for (y, a) in x[r - w..r - 1].iter_mut().zip(&row[..w - 1]) {
+                    *y = madd::<F>(*a, nx, *y);
+                }
+            } else {
+                for (y, a) in x[r - m..r - 1].iter_mut().zip(&row[w - m..w - 1]) {
+                    *y = madd::<F>(*a, nx, *y);
+                }
+            }
+            x[r - 1] = next;
+            xr[b] = next;
+        }
+    }
+}
+
 #[inline(always)]
 fn solve_w<const W: usize, const F: bool>(
     l: &[f64],
@@ -735,6 +843,37 @@ mod tests {
                     .iter()
                     .zip(&x_ref)
                     .all(|(a, b)| a.to_bits() == b.to_bits()));
+                // Two blocks at once (this one and its mirror image: another factor, and
+                // a right-hand side with signed zeros): each one's bits alone.
+                let (k2, id2) = band_matrix(len, w, (w * 1000 + len) as u64 + 7);
+                let (mut l2, mut inv2) = (k2.clone(), vec![0.0; len]);
+                assert!(cholesky_isa::<F>(
+                    false, &mut l2, &mut inv2, w, 0, &mut col, &id2
+                ));
+                let c: Vec<f64> = (0..len)
+                    .map(|i| {
+                        if i % 3 == 0 {
+                            -0.0
+                        } else {
+                            -(i as f64 * 0.91).cos()
+                        }
+                    })
+                    .collect();
+                let mut y_ref = c.clone();
+                solve_isa::<F>(false, &l2, &inv2, w, &mut y_ref);
+                let (mut x2, mut y2) = (b.clone(), c.clone());
+                if dispatched {
+                    band_solve_pair([&l, &l2], [&inv, &inv2], w, [&mut x2, &mut y2]);
+                } else {
+                    let (ls, invs) = ([&l[..], &l2[..]], [&inv[..], &inv2[..]]);
+                    dispatch_width!(w, F, solve_pair_w(ls, invs, w, [&mut x2, &mut y2]));
+                }
+                for (got, expect) in [(&x2, &x_ref), (&y2, &y_ref)] {
+                    assert!(got
+                        .iter()
+                        .zip(expect)
+                        .all(|(a, b)| a.to_bits() == b.to_bits()));
+                }
                 let (mut res, mut res_ref) = (vec![0.0; len], vec![0.0; len]);
                 residual(&k, w, &x, &b, &vec![true; len], &mut res);
                 band_residual_dyn::<F>(&k, w, &x, &b, &mut res_ref);

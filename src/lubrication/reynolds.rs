@@ -33,7 +33,9 @@
 
 use std::sync::Arc;
 
-use super::band::{band_cholesky, band_residual_rows, band_solve, masked_rows, max_abs};
+use super::band::{
+    band_cholesky, band_residual_rows, band_solve, band_solve_pair, masked_rows, max_abs,
+};
 use super::cpu::madd;
 use super::mesh::{gauss_points, shape, shape_derivatives, Mesh, NO_DOF};
 use super::reynolds_sparse::SparseSystem;
@@ -1026,7 +1028,11 @@ impl BandSystem {
     /// K: cavitated rows and columns become identity coupling) and solves for p in the
     /// blocks that changed; `from[b] = len` leaves block b (factor and p) as it is.
     fn factorize_and_solve(&mut self, from: &[usize]) -> Result<(), SkirtError> {
-        for (bi, blk) in self.blocks.iter().enumerate() {
+        // A factored block whose solve waits for a partner of its shape, so that two
+        // blocks' solves (each a chain from row to row) run side by side.
+        let mut waiting: Option<usize> = None;
+        for bi in 0..self.blocks.len() {
+            let blk = self.blocks[bi];
             let r0 = from[bi];
             if r0 >= blk.len {
                 continue;
@@ -1048,11 +1054,51 @@ impl BandSystem {
                 nonzero |= *pi != 0.0;
             }
             // A zero right-hand side (a wholly cavitated arc) has the zero solution.
-            if nonzero {
-                band_solve(l, inv, w, p);
+            if !nonzero {
+                continue;
+            }
+            match waiting.take() {
+                Some(a) if self.blocks[a].width == w && self.blocks[a].len == blk.len => {
+                    self.solve_blocks(a, Some(bi));
+                }
+                Some(a) => {
+                    self.solve_blocks(a, None);
+                    waiting = Some(bi);
+                }
+                None => waiting = Some(bi),
             }
         }
+        if let Some(a) = waiting {
+            self.solve_blocks(a, None);
+        }
         Ok(())
+    }
+
+    /// Solves block `a` for p with its factor (p holding the right-hand side), and
+    /// block `b` (after `a`, of the same width and length) with it if given.
+    fn solve_blocks(&mut self, a: usize, b: Option<usize>) {
+        let (ba, n) = (&self.blocks[a], self.blocks.len());
+        let part = |blk: &Block| {
+            let rows = blk.start..blk.start + blk.len;
+            (
+                &self.l_band[blk.base..blk.base + blk.len * blk.stride()],
+                &self.inv_diag[rows],
+            )
+        };
+        match b.filter(|&b| b > a && b < n) {
+            Some(b) => {
+                let bb = &self.blocks[b];
+                let ((la, ia), (lb, ib)) = (part(ba), part(bb));
+                let (head, tail) = self.p.split_at_mut(bb.start);
+                let xa = &mut head[ba.start..ba.start + ba.len];
+                let xb = &mut tail[..bb.len];
+                band_solve_pair([la, lb], [ia, ib], ba.width, [xa, xb]);
+            }
+            None => {
+                let (l, inv) = part(ba);
+                band_solve(l, inv, ba.width, &mut self.p[ba.start..ba.start + ba.len]);
+            }
+        }
     }
 
     /// See [`ReynoldsSystem::solve_with_factor`].
