@@ -1078,6 +1078,7 @@ impl BandSystem {
     /// block `b` (after `a`, of the same width and length) with it if given.
     fn solve_blocks(&mut self, a: usize, b: Option<usize>) {
         let (ba, n) = (&self.blocks[a], self.blocks.len());
+        debug_assert!(b.is_none_or(|b| b > a && b < n), "blocks {a}, {b:?} of {n}");
         let part = |blk: &Block| {
             let rows = blk.start..blk.start + blk.len;
             (

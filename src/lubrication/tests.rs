@@ -259,24 +259,29 @@ fn far_range_chunks_give_the_general_passs_bits() {
 fn fixed_squeeze_elements_assemble_the_same_bits() {
     // The far chunks' elements take their squeeze right-hand sides precomputed
     // (`GaussInputs::fixed_squeeze`): K and every right-hand side bit for bit as when
-    // the assembly sums them, in each instance, at states with all, some and no
-    // elements flagged (the states of the far-pass test).
+    // the assembly sums them, in each instance, along a sequence of states on one solver
+    // (so a flag left from the state before would show) with all and some elements
+    // flagged, the states of the far-pass test and back.
     let states = [
         kin(0.0, 0.0, 0.0, 0.0, 7.0),
         cavitating_case(),
+        kin(0.0, 0.0, 0.0, 0.0, 7.0),
         kin(49.5e-6, 45e-6, -0.02, 0.03, -12.0),
         kin(30e-6, -25e-6, 0.0, 0.0, 0.0),
+        kin(0.0, 0.0, 0.0, 0.0, 7.0),
+        cavitating_case(),
     ];
     let n = solver().gauss_point_count();
     let elements = n / 4;
     let delta: Vec<f64> = (0..n).map(|i| 4e-6 * (0.37 * i as f64).sin()).collect();
     let slope: Vec<f64> = (0..n).map(|i| 1e-4 * (0.11 * i as f64).cos()).collect();
     let mut seen = (false, false);
-    for k in states {
-        for deflection in [None, Some((&delta[..], &slope[..]))] {
-            for isa in [None, Some(false), Some(true)] {
-                let run = |fixed| solver().assembly_bits(&k, isa, fixed, deflection);
-                let ((summed, _), (reused, flagged)) = (run(false), run(true));
+    for deflection in [None, Some((&delta[..], &slope[..]))] {
+        for isa in [None, Some(false), Some(true)] {
+            let (mut with_flags, mut summing) = (solver(), solver());
+            for k in &states {
+                let (reused, flagged) = with_flags.assembly_bits(k, isa, true, deflection);
+                let (summed, _) = summing.assembly_bits(k, isa, false, deflection);
                 assert!(!summed.is_empty());
                 let differ = summed.iter().zip(&reused).filter(|(a, b)| a != b).count();
                 assert_eq!(differ, 0, "{differ} entries differ at {k:?}, {isa:?}");
