@@ -385,20 +385,8 @@ fn solve_pair_w<const W: usize, const F: bool>(
     for r in (1..r_end).rev() {
         let m = w.min(r);
         for b in 0..2 {
-            let (row, x) = (&l[b][r * stride..r * stride + w], &mut *x[b]);
-            let nx = -xr[b];
-            let next = madd::<F>(row[w - 1], nx, x[r - 1]);
-            if m == w {
-                for (y, a) in x[r - w..r - 1].iter_mut().zip(&row[..w - 1]) {
-                    *y = madd::<F>(*a, nx, *y);
-                }
-            } else {
-                for (y, a) in x[r - m..r - 1].iter_mut().zip(&row[w - m..w - 1]) {
-                    *y = madd::<F>(*a, nx, *y);
-                }
-            }
-            x[r - 1] = next;
-            xr[b] = next;
+            let row = &l[b][r * stride..r * stride + w];
+            xr[b] = backward_row::<F>(row, w, m, r, &mut *x[b], xr[b]);
         }
     }
 }
@@ -471,21 +459,34 @@ fn solve_w<const W: usize, const F: bool>(
     }
     for r in (1..r_end).rev() {
         let row = &l[r * stride..r * stride + w];
-        let m = w.min(r);
-        let nx = -xr;
-        let next = madd::<F>(row[w - 1], nx, x[r - 1]);
-        if m == w {
-            for (y, a) in x[r - w..r - 1].iter_mut().zip(&row[..w - 1]) {
-                *y = madd::<F>(*a, nx, *y);
-            }
-        } else {
-            for (y, a) in x[r - m..r - 1].iter_mut().zip(&row[w - m..w - 1]) {
-                *y = madd::<F>(*a, nx, *y);
-            }
-        }
-        x[r - 1] = next;
-        xr = next;
+        xr = backward_row::<F>(row, w, w.min(r), r, x, xr);
     }
+}
+
+/// One row r of the backward solve's memory part (row r of L is column r of Lᵀ):
+/// x[r − m..r − 1] −= L(r, ·) x_r and x_{r−1} finalised first; returns x_{r−1}.
+#[inline(always)]
+fn backward_row<const F: bool>(
+    row: &[f64],
+    w: usize,
+    m: usize,
+    r: usize,
+    x: &mut [f64],
+    xr: f64,
+) -> f64 {
+    let nx = -xr;
+    let next = madd::<F>(row[w - 1], nx, x[r - 1]);
+    if m == w {
+        for (y, a) in x[r - w..r - 1].iter_mut().zip(&row[..w - 1]) {
+            *y = madd::<F>(*a, nx, *y);
+        }
+    } else {
+        for (y, a) in x[r - m..r - 1].iter_mut().zip(&row[w - m..w - 1]) {
+            *y = madd::<F>(*a, nx, *y);
+        }
+    }
+    x[r - 1] = next;
+    next
 }
 
 with_avx2_twin! {
