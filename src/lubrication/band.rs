@@ -299,7 +299,9 @@ with_avx2_twin! {
     /// [`band_solve`] of two blocks at once, of the same width and length (`x[i]` with
     /// the factor `l[i]`, `inv_diag[i]`): each gets exactly the operations of its own
     /// [`band_solve`], so the same bits, while the two chains from row to row (the
-    /// solve's latency) run side by side.
+    /// solve's latency) run side by side. Its passes are `solve_w`'s written out for
+    /// two: one body generic over the count of right-hand sides made the single solve
+    /// 35 % more instructions (session 15).
     pub(super) fn band_solve_pair / band_solve_pair_avx2(
         l: [&[f64]; 2],
         inv_diag: [&[f64]; 2],

@@ -898,7 +898,10 @@ impl BandSystem {
             let mut m_e = [0.0f64; 4];
             // Lower triangle only (the tables are exactly symmetric). Fused in the AVX2
             // + FMA instance; the right-hand sides are not (fused, the compiler no
-            // longer vectorised their loop over the nodes: more instructions).
+            // longer vectorised their loop over the nodes: more instructions). The two
+            // branches repeat the b0 and K sums on purpose: with the squeeze sums in a
+            // loop or helper of their own the assembly took 66 M more instructions in
+            // `jfo_diag 1 0.01 0` (session 15).
             if fixed_flags.get(e) == Some(&true) {
                 for q in 0..4 {
                     let (c, f, fl) = (cq[q], fq[q], flq[q]);
