@@ -148,6 +148,25 @@ pub trait SkirtForceModel {
         Ok(())
     }
 
+    /// The held-gap load: the film of an earlier solve at `base` (same gap, same
+    /// cavitation warm start) re-solved for the squeeze rates and the piston velocity of
+    /// `kinematics`, at `base`'s positions (the caller carries it to `kinematics`'
+    /// positions with its stiffness). For a fixed gap the film is linear in the rates and
+    /// the velocity, so only the right-hand side and the cavitation set change: no flow
+    /// factors, no assembly and, while the set holds, no factorisation. A model that
+    /// holds another film recomputes the one at `base` first, so the result depends only
+    /// on `base`, `kinematics` and the model's state. `None` when the model offers no
+    /// such load (the default) or not for these two states (velocities of different
+    /// sign or far apart); `d_load_d_rates` is left zero.
+    fn held_gap_load(
+        &mut self,
+        base: &SkirtKinematics,
+        kinematics: &SkirtKinematics,
+    ) -> Result<Option<SkirtLoad>, SkirtError> {
+        let _ = (base, kinematics);
+        Ok(None)
+    }
+
     /// The load the integrator's linearisation at `kinematics` is taken about, when it
     /// differs from the accepted load (a history-dependent model evaluated at its
     /// committed time solves a different, steady problem there; the finite-difference

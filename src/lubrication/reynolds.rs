@@ -365,6 +365,34 @@ impl ReynoldsSystem {
         forward!(mut self, s => s.solve(de_top, de_bottom))
     }
 
+    /// The held-gap solve: [`Self::solve_pressure`] for another piston velocity
+    /// (b0 scaled by `u_scale`, the ratio of the new velocity to the assembled one) and
+    /// other squeeze rates, with K as assembled and the first pass reusing the factor
+    /// this system holds (that of K masked with the current cavitation set, which a
+    /// solve leaves behind). `None` for the sparse backend, which does not offer it.
+    /// Only valid right after a solve or a [`Self::factorise_held`] of this K.
+    pub fn solve_held(
+        &mut self,
+        u_scale: f64,
+        de_top: f64,
+        de_bottom: f64,
+    ) -> Option<Result<SolveStats, SkirtError>> {
+        match &mut self.backend {
+            Backend::Band(s) => Some(s.solve_held(u_scale, de_top, de_bottom)),
+            Backend::Sparse(_) => None,
+        }
+    }
+
+    /// Factorises the assembled K masked with the current cavitation set, as a solve
+    /// leaves it (for [`Self::solve_held`] after a fresh assembly). `false` for the
+    /// sparse backend or a K that is not positive definite.
+    pub fn factorise_held(&mut self) -> bool {
+        match &mut self.backend {
+            Backend::Band(s) => s.factorise_all(),
+            Backend::Sparse(_) => false,
+        }
+    }
+
     /// Fills ∂p/∂ė_t, ∂p/∂ė_b [Pa·s/m] for the last solve's cavitation set, by two
     /// back-substitutions with its factor (the same numbers [`Self::solve`] gives).
     pub fn solve_rate_derivatives(&mut self) -> Result<(), SkirtError> {
@@ -767,6 +795,26 @@ pub(super) fn squeeze_rhs(
     Ok(1e-11 * b_scale)
 }
 
+/// [`squeeze_rhs`] with b0 scaled: b = s b0 + ė_t b_top + ė_b b_bottom.
+pub(super) fn scaled_squeeze_rhs(
+    b: &mut [f64],
+    (b0, b_top, b_bottom): (&[f64], &[f64], &[f64]),
+    s: f64,
+    de_top: f64,
+    de_bottom: f64,
+) -> Result<f64, SkirtError> {
+    let n = b.len();
+    let (b0, b_top, b_bottom) = (&b0[..n], &b_top[..n], &b_bottom[..n]);
+    for i in 0..n {
+        b[i] = s * b0[i] + de_top * b_top[i] + de_bottom * b_bottom[i];
+    }
+    let b_scale = max_abs(b);
+    if !b_scale.is_finite() {
+        return Err(SkirtError::NonFiniteResult);
+    }
+    Ok(1e-11 * b_scale)
+}
+
 /// The tolerance on negative pressure, 1e-11 max |p| (an error if p is not finite).
 pub(super) fn pressure_tolerance(p: &[f64]) -> Result<f64, SkirtError> {
     let p_scale = max_abs(p);
@@ -1069,9 +1117,35 @@ impl BandSystem {
     /// started from the current cavitation set (p only; see
     /// [`ReynoldsSystem::solve_rate_derivatives`]).
     pub fn solve(&mut self, de_top: f64, de_bottom: f64) -> Result<SolveStats, SkirtError> {
+        self.solve_general(None, de_top, de_bottom)
+    }
+
+    /// [`Self::solve`] with b0 scaled by `u_scale` (the ratio of the piston velocity to
+    /// the one b0 was assembled for) and the first pass solving with the factor this
+    /// system holds (of the assembled K masked with the current cavitation set) instead
+    /// of factorising: the held-gap solve ([`ReynoldsSystem::solve_held`]).
+    fn solve_held(
+        &mut self,
+        u_scale: f64,
+        de_top: f64,
+        de_bottom: f64,
+    ) -> Result<SolveStats, SkirtError> {
+        self.solve_general(Some(u_scale), de_top, de_bottom)
+    }
+
+    /// [`Self::solve`] (`held` None) or [`Self::solve_held`] (`held` the u scale).
+    fn solve_general(
+        &mut self,
+        held: Option<f64>,
+        de_top: f64,
+        de_bottom: f64,
+    ) -> Result<SolveStats, SkirtError> {
         let n = self.n;
         let sources = (&self.b0[..n], &self.b_top[..n], &self.b_bottom[..n]);
-        let lambda_tol = squeeze_rhs(&mut self.b, sources, de_top, de_bottom)?;
+        let lambda_tol = match held {
+            None => squeeze_rhs(&mut self.b, sources, de_top, de_bottom)?,
+            Some(s) => scaled_squeeze_rhs(&mut self.b, sources, s, de_top, de_bottom)?,
+        };
         let mut passes = 0;
         // First row of each block whose factor must be recomputed (len = up to date).
         let mut from = [0usize; MAX_BLOCKS];
@@ -1083,6 +1157,10 @@ impl BandSystem {
             from_vec = vec![0usize; nb];
             &mut from_vec
         };
+        if held.is_some() {
+            // The factor is held: the first pass only solves.
+            from.fill(usize::MAX);
+        }
         loop {
             passes += 1;
             self.factorize_and_solve(from)?;
@@ -1158,18 +1236,23 @@ impl BandSystem {
         for bi in 0..self.blocks.len() {
             let blk = self.blocks[bi];
             let r0 = from[bi];
-            if r0 >= blk.len {
+            if r0 == usize::MAX {
+                // Solve only, with the factor held.
+            } else if r0 >= blk.len {
                 continue;
+            } else {
+                let w = blk.width;
+                let cav = &self.cavitated[blk.start..blk.start + blk.len];
+                let rows = blk.base..blk.base + blk.len * blk.stride();
+                let (k, l) = (&self.k_band[rows.clone()], &mut self.l_band[rows]);
+                masked_rows(k, l, w, r0, cav);
+                let inv = &mut self.inv_diag[blk.start..blk.start + blk.len];
+                if !band_cholesky(l, inv, w, r0, &mut self.column, cav) {
+                    return Err(solve_error("Reynolds matrix is not positive definite"));
+                }
             }
             let w = blk.width;
             let cav = &self.cavitated[blk.start..blk.start + blk.len];
-            let rows = blk.base..blk.base + blk.len * blk.stride();
-            let (k, l) = (&self.k_band[rows.clone()], &mut self.l_band[rows]);
-            masked_rows(k, l, w, r0, cav);
-            let inv = &mut self.inv_diag[blk.start..blk.start + blk.len];
-            if !band_cholesky(l, inv, w, r0, &mut self.column, cav) {
-                return Err(solve_error("Reynolds matrix is not positive definite"));
-            }
             let p = &mut self.p[blk.start..blk.start + blk.len];
             let b = &self.b[blk.start..blk.start + blk.len];
             let mut nonzero = false;
@@ -1196,6 +1279,22 @@ impl BandSystem {
             self.solve_blocks(a, None);
         }
         Ok(())
+    }
+
+    /// Factorises every block's K masked with the current cavitation set (no solve).
+    fn factorise_all(&mut self) -> bool {
+        for blk in self.blocks.iter() {
+            let w = blk.width;
+            let cav = &self.cavitated[blk.start..blk.start + blk.len];
+            let rows = blk.base..blk.base + blk.len * blk.stride();
+            let (k, l) = (&self.k_band[rows.clone()], &mut self.l_band[rows]);
+            masked_rows(k, l, w, 0, cav);
+            let inv = &mut self.inv_diag[blk.start..blk.start + blk.len];
+            if !band_cholesky(l, inv, w, 0, &mut self.column, cav) {
+                return false;
+            }
+        }
+        true
     }
 
     /// Solves block `a` for p with its factor (p holding the right-hand side), and

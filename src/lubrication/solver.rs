@@ -39,7 +39,7 @@ use super::flow_factors::{FlowFactorTable, FAR_RANGE_START};
 use super::forces::{pressure_loads, PressureWeights};
 use super::jfo_film::{FilmInputs, JfoBalance, JfoFilm, JfoWarmStart};
 use super::mesh::{Mesh, NO_DOF};
-use super::reynolds::{GaussInputs, ReynoldsSystem, SolveStats};
+use super::reynolds::{solve_error, GaussInputs, LinearBackend, ReynoldsSystem, SolveStats};
 use crate::elastic::compliance::Compliance;
 use crate::geometry::bore_distortion::BoreDistortion;
 use crate::geometry::skirt_profile::SkirtProfile;
@@ -351,6 +351,15 @@ pub struct FilmSolver {
     /// Couette shear force along +y of each Gauss point of the last evaluation [N]
     /// (scaled by θ in the mass-conserving film).
     couette_shear: Vec<f64>,
+    /// Kinematics of the solve whose gap the system holds (K, right-hand sides, the
+    /// factor of K masked with the current cavitation set, the Gauss-point arrays and
+    /// `held_free`), for [`SkirtForceModel::held_gap_load`]; None when not held.
+    held_at: Option<SkirtKinematics>,
+    /// The pressure-free load of the Gauss pass at `held_at`.
+    held_free: PressureFreeLoad,
+    /// Σ lever × Couette shear and Σ lever × asperity force of the Gauss pass at
+    /// `held_at` [N·m], once a held-gap load has needed them.
+    held_moments: Option<(f64, f64)>,
 }
 
 impl FilmSolver {
@@ -548,6 +557,9 @@ impl FilmSolver {
             },
             contact_load: vec![0.0; ng],
             factor_valid: false,
+            held_at: None,
+            held_free: PressureFreeLoad::default(),
+            held_moments: None,
             flow: Arc::new(FlowFactorTable::new()),
             ehd,
             liner,
@@ -563,6 +575,7 @@ impl FilmSolver {
         if viscosity_pa_s.is_finite() && viscosity_pa_s > 0.0 {
             if viscosity_pa_s != self.viscosity_pa_s {
                 self.factor_valid = false;
+                self.held_at = None;
                 if let Some(j) = self.jfo.as_mut() {
                     j.forget_last();
                 }
@@ -612,6 +625,7 @@ impl FilmSolver {
     /// Restores a cavitation set taken from [`Self::cavitation_state`].
     pub fn set_cavitation_state(&mut self, state: &[bool]) -> Result<(), FilmStateError> {
         self.factor_valid = false;
+        self.held_at = None;
         if self.system.set_cavitated(state) {
             Ok(())
         } else {
@@ -1418,6 +1432,14 @@ impl SkirtForceModel for FilmSolver {
         self.load(k)
     }
 
+    fn held_gap_load(
+        &mut self,
+        base: &SkirtKinematics,
+        k: &SkirtKinematics,
+    ) -> Result<Option<SkirtLoad>, SkirtError> {
+        self.held_load(base, k)
+    }
+
     fn load_rate_derivatives(&mut self, k: &SkirtKinematics) -> Result<[[f64; 2]; 3], SkirtError> {
         if let Some(j) = &self.jfo {
             if j.last_load_at(k).is_none() {
@@ -1442,6 +1464,7 @@ impl FilmSolver {
         }
         check_kinematics(k)?;
         self.factor_valid = false;
+        self.held_at = None;
         self.last = *k;
         let free_load = if self.ehd.is_some() {
             self.solve_coupled(k)?
@@ -1486,7 +1509,121 @@ impl FilmSolver {
         };
         if load.is_finite() {
             self.factor_valid = true;
+            if self.ehd.is_none() {
+                self.held_at = Some(*k);
+                self.held_free = free_load;
+                self.held_moments = None;
+            }
             Ok(load)
+        } else {
+            Err(SkirtError::NonFiniteResult)
+        }
+    }
+
+    /// [`SkirtForceModel::held_gap_load`] of a rigid skirt with the Reynolds film on a
+    /// round bore and the banded backend (`None` otherwise, and for piston velocities
+    /// whose ratio is outside 1/2…2, which includes a change of sign).
+    fn held_load(
+        &mut self,
+        base: &SkirtKinematics,
+        k: &SkirtKinematics,
+    ) -> Result<Option<SkirtLoad>, SkirtError> {
+        if self.jfo.is_some()
+            || self.ehd.is_some()
+            || self.liner.is_some()
+            || self.system.backend() != LinearBackend::Band
+        {
+            return Ok(None);
+        }
+        check_kinematics(base)?;
+        check_kinematics(k)?;
+        let (u0, u) = (base.piston_velocity_m_s, k.piston_velocity_m_s);
+        // The right-hand side b0 (wedge and roughness flux) and the Couette shear are
+        // proportional to u at a fixed gap.
+        let scale = u / u0;
+        if !(0.5..=2.0).contains(&scale) {
+            return Ok(None);
+        }
+        if self.held_at != Some(*base) {
+            // Not held (a solve elsewhere since, a restored state): the same Gauss pass
+            // and assembly as the solve at `base`, and the factor of its K masked with the
+            // current cavitation set, as a solve there leaves it.
+            self.factor_valid = false;
+            self.held_at = None;
+            let free = self.evaluate_gauss_points(base, None);
+            self.system.assemble(&self.inputs);
+            if !self.system.factorise_held() {
+                return Err(solve_error("Reynolds matrix is not positive definite"));
+            }
+            self.held_at = Some(*base);
+            self.held_free = free;
+            self.held_moments = None;
+        }
+        // The solve below changes the cavitation set, so the factor is no longer that of
+        // the solve at `last` (`load_rate_derivatives`); K and the Gauss-point arrays
+        // stay those at `base`.
+        self.factor_valid = false;
+        let stats = match self.system.solve_held(scale, k.de_top_m_s, k.de_bottom_m_s) {
+            Some(r) => r?,
+            None => return Ok(None),
+        };
+        self.last_stats = stats;
+        let g = &*self.gauss;
+        let [film] = pressure_loads(
+            &self.system,
+            &self.weights,
+            &self.poiseuille_weight,
+            &g.friction_lever_m,
+            [self.system.pressure()],
+        );
+        // The pressure-free parts at the new velocity: the Couette shear scales with u,
+        // the asperity friction with the sliding sign's smooth ratio; the contact force
+        // is the gap's. The moment's shear and asperity-friction parts change with them.
+        let sliding = |v: f64| v / v.hypot(SLIDING_SIGN_VELOCITY_M_S);
+        let slide_ratio = sliding(u) / sliding(u0);
+        let (moment_shear, moment_contact) = match self.held_moments {
+            Some(m) => m,
+            None => {
+                let lever = &g.friction_lever_m;
+                let n = lever.len();
+                let (shear, contact) = (&self.couette_shear[..n], &self.contact_load[..n]);
+                let mut m = (0.0, 0.0);
+                for j in 0..n {
+                    m.0 += lever[j] * shear[j];
+                    m.1 += lever[j] * contact[j];
+                }
+                self.held_moments = Some(m);
+                m
+            }
+        };
+        let f0 = self.held_free;
+        let friction_viscous = f0.friction_viscous_n * scale;
+        let friction_contact = f0.friction_contact_n * slide_ratio;
+        let moment_free = f0.moment_nm
+            + (scale - 1.0) * moment_shear
+            + (slide_ratio - 1.0) * (-self.boundary_friction * sliding(u0)) * moment_contact;
+        let max_p = self.system.pressure().iter().fold(0.0f64, |m, &v| m.max(v));
+        let free = self.system.dof_count();
+        let load = SkirtLoad {
+            lateral_force_n: film.lateral_n + f0.lateral_n,
+            lateral_contact_force_n: f0.lateral_n,
+            friction_force_n: film.friction_n + friction_viscous + friction_contact,
+            friction_contact_force_n: friction_contact,
+            moment_about_pin_nm: film.moment_nm + moment_free,
+            min_film_thickness_m: self.geometry.min_thickness_m(
+                k.e_top_m,
+                k.e_bottom_m,
+                k.skirt_top_depth_m,
+            ),
+            max_film_pressure_pa: max_p,
+            cavitated_fraction: stats.cavitated as f64 / free as f64,
+            max_skirt_deformation_m: 0.0,
+            d_load_d_rates: [[0.0; 2]; 3],
+            oil_filled_fraction: 1.0,
+            oil_outflow_m3_s: 0.0,
+        };
+        if load.is_finite() {
+            Ok(Some(load))
         } else {
             Err(SkirtError::NonFiniteResult)
         }
@@ -1609,6 +1746,7 @@ impl FilmSolver {
         check_kinematics(k)?;
         check_input(k.time_s, "time_s")?;
         self.factor_valid = false;
+        self.held_at = None;
         self.last = *k;
         let free_load = self.evaluate_gauss_points_for_jfo(k);
         let Some(mut jfo) = self.jfo.take() else {

@@ -1678,3 +1678,82 @@ mod soft_column {
         assert!(m_max * rigid > 1.05 * load.max_film_pressure_pa, "{rigid}");
     }
 }
+
+/// The held-gap load (`SkirtForceModel::held_gap_load`) at the base's positions is the
+/// film solve there for the new rates and velocity: the film is linear in them at a
+/// fixed gap, up to the active set, which the held solve iterates as a solve does.
+#[test]
+fn the_held_gap_load_is_the_solve_at_the_same_gap() {
+    let base = cavitating_case();
+    let mut s = solver();
+    s.skirt_load(&base).unwrap();
+    // New rates (one reversed, so the cavitation set moves) and a faster piston.
+    let k = kin(20e-6, -10e-6, -0.02, 0.005, 13.0);
+    let held = s
+        .held_gap_load(&base, &k)
+        .unwrap()
+        .expect("a held-gap load");
+    let solved = solver().skirt_load(&k).unwrap();
+    let close = |a: f64, b: f64, scale: f64, what: &str| {
+        assert!((a - b).abs() <= 1e-9 * scale, "{what}: {a} vs {b}");
+    };
+    let f = solved.lateral_force_n.abs();
+    close(held.lateral_force_n, solved.lateral_force_n, f, "lateral");
+    close(
+        held.moment_about_pin_nm,
+        solved.moment_about_pin_nm,
+        f * 0.05,
+        "moment",
+    );
+    close(
+        held.friction_force_n,
+        solved.friction_force_n,
+        solved.friction_force_n.abs(),
+        "friction",
+    );
+    close(
+        held.max_film_pressure_pa,
+        solved.max_film_pressure_pa,
+        solved.max_film_pressure_pa,
+        "max pressure",
+    );
+    assert_eq!(held.cavitated_fraction, solved.cavitated_fraction);
+    // The set did move: the base's own solve differs.
+    assert!((s.skirt_load(&base).unwrap().lateral_force_n - held.lateral_force_n).abs() > 1.0);
+
+    // A solve elsewhere since: the held-gap load recomputes the film at the base first
+    // and gives the same bits as with the film held.
+    let mut a = solver();
+    a.skirt_load(&base).unwrap();
+    let set = a.cavitation_state();
+    let held_a = a.held_gap_load(&base, &k).unwrap().unwrap();
+    let mut b = solver();
+    b.skirt_load(&base).unwrap();
+    b.skirt_load(&kin(5e-6, 3e-6, 0.0, 0.0, 2.0)).unwrap();
+    b.set_cavitation_state(&set).unwrap();
+    let held_b = b.held_gap_load(&base, &k).unwrap().unwrap();
+    // A fresh solver with the base's set (a restored state).
+    let mut c = solver();
+    c.set_cavitation_state(&set).unwrap();
+    let held_c = c.held_gap_load(&base, &k).unwrap().unwrap();
+    assert_eq!(format!("{held_a:?}"), format!("{held_b:?}"));
+    assert_eq!(format!("{held_a:?}"), format!("{held_c:?}"));
+
+    // Velocities of different sign or more than 2× apart: none.
+    assert!(s
+        .held_gap_load(&base, &kin(20e-6, -10e-6, 0.0, 0.0, -1.0))
+        .unwrap()
+        .is_none());
+    assert!(s
+        .held_gap_load(&base, &kin(20e-6, -10e-6, 0.0, 0.0, 25.0))
+        .unwrap()
+        .is_none());
+    // The mass-conserving film offers none.
+    let p = Parameters {
+        cavitation_model: 1.0,
+        ..Parameters::default()
+    };
+    let mut jfo = FilmSolver::new(&p).unwrap();
+    jfo.skirt_load(&base).unwrap();
+    assert!(jfo.held_gap_load(&base, &k).unwrap().is_none());
+}
