@@ -2,7 +2,7 @@
 <fmiModelDescription
   fmiVersion="2.0"
   modelName="PistonLubrication"
-  guid="{e97a3878-83d7-188c-0217-19d1a5474d67}"
+  guid="{7a1bd4af-34ab-d635-f0c2-da52ce519aca}"
   description="Piston skirt tribodynamics: average Reynolds equation (Patir-Cheng flow factors, Greenwood-Tripp contact) on the skirt coupled to a crank-rod-piston multibody model"
   version="0.1.0"
   generationTool="piston-lubrication 0.1.0 (fmu::model_description_xml)"
@@ -350,6 +350,10 @@
     <!-- index 66 -->
     <ScalarVariable name="oilSupplyThickness" valueReference="138" description="Uniform liner oil film meeting the skirt's leading edge (with cavitationModel = 1): the inflow is min(oilSupplyThickness, gap) u/2; the default 10 mm exceeds every gap, i.e. fully flooded" causality="parameter" variability="fixed" initial="exact">
       <Real unit="m" displayUnit="um" min="0" max="1" start="0.01"/>
+    </ScalarVariable>
+    <!-- index 67 -->
+    <ScalarVariable name="heldGapReuse" valueReference="139" description="Film reuse across steps: after a film solve whose check passed, the next two integrator steps take that film re-solved for their squeeze rates and piston velocity (same gap and factor; loads carried to their positions by a secant stiffness) instead of new solves; each solve checks the reuse error against a tenth of the tolerance (docs/architecture.md, Held-gap steps). Rigid Reynolds film on a round bore only; 0 = a film solve in every step" causality="parameter" variability="fixed" initial="exact">
+      <Boolean start="true"/>
     </ScalarVariable>
   </ModelVariables>
   <ModelStructure>

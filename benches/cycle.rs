@@ -6,7 +6,8 @@
 //! mass-conserving film fully flooded (cavitationModel = 1; issue 13's cost target is
 //! its ratio to `default` in the same run); `default_linear_gas` and
 //! `jfo_flooded_linear_gas` take the gas force linear over each step instead of held (an
-//! FMI importer sending input derivatives). Prints film solves per cycle and the
+//! FMI importer sending input derivatives); `default_solve_every_step` is the default
+//! without film reuse across steps (heldGapReuse = 0). Prints film solves per cycle and the
 //! real-time factor (wall time / 71.4 ms). Run: `cargo bench --bench cycle`.
 
 use criterion::{criterion_group, criterion_main, Criterion};
@@ -57,14 +58,28 @@ fn bench(c: &mut Criterion) {
     elastic.elastic_skirt = 1.0;
     let mut jfo = Parameters::reference_engine();
     jfo.cavitation_model = 1.0;
-    for (name, p, linear) in [
-        ("default", Parameters::reference_engine(), false),
-        ("fast", fast, false),
-        ("elastic", elastic, false),
-        ("jfo_flooded", jfo.clone(), false),
-        ("default_linear_gas", Parameters::reference_engine(), true),
-        ("jfo_flooded_linear_gas", jfo, true),
+    for (name, mut p, linear, solve_every_step) in [
+        ("default", Parameters::reference_engine(), false, false),
+        ("fast", fast, false, false),
+        ("elastic", elastic, false, false),
+        ("jfo_flooded", jfo.clone(), false, false),
+        (
+            "default_linear_gas",
+            Parameters::reference_engine(),
+            true,
+            false,
+        ),
+        ("jfo_flooded_linear_gas", jfo, true, false),
+        (
+            "default_solve_every_step",
+            Parameters::reference_engine(),
+            false,
+            true,
+        ),
     ] {
+        if solve_every_step {
+            p.held_gap_reuse = 0.0;
+        }
         let gas = GasForce::reference(&p);
         let options = RunOptions {
             max_cycles: 6,

@@ -38,10 +38,14 @@ fn main() -> Result<(), String> {
     let linear = arg(4, 0.0) != 0.0;
     let gas = GasForce::reference(&p);
     let mut m = PistonModel::new(p.clone(), 0.0).map_err(|e| e.to_string())?;
+    // JFO_DIAG_SOLVE=1: a film solve in every step (heldGapReuse = 0).
+    if std::env::var_os("JFO_DIAG_SOLVE").is_some() {
+        m.set_held_gap_reuse(false);
+    }
     let omega = 1680.0 / 60.0 * 2.0 * PI;
     let n = 1440;
     let dt = 4.0 * PI / n as f64 / omega;
-    let mut bins = vec![[0u64; 3]; 72];
+    let mut bins = vec![[0u64; 4]; 72];
     let t0 = Instant::now();
     for c in 0..cycles {
         let tc = Instant::now();
@@ -73,6 +77,7 @@ fn main() -> Result<(), String> {
                 bins[bin][0] += a.steps_accepted - b.steps_accepted;
                 bins[bin][1] += a.steps_rejected - b.steps_rejected;
                 bins[bin][2] += a.force_evaluations - b.force_evaluations;
+                bins[bin][3] += a.held_evaluations - b.held_evaluations;
             }
         }
         let a = m.step_totals();
@@ -81,18 +86,19 @@ fn main() -> Result<(), String> {
             _ => f64::NAN,
         };
         eprintln!(
-            "cycle {c}: {:.2} s wall, {cpu:.2} s CPU, accepted {}, rejected {}, calls {}, refreshes {}",
+            "cycle {c}: {:.2} s wall, {cpu:.2} s CPU, accepted {}, rejected {}, calls {}, held-gap loads {}, refreshes {}",
             tc.elapsed().as_secs_f64(),
             a.steps_accepted - before_c.steps_accepted,
             a.steps_rejected - before_c.steps_rejected,
             a.force_evaluations - before_c.force_evaluations,
+            a.held_evaluations - before_c.held_evaluations,
             a.jacobian_refreshes - before_c.jacobian_refreshes
         );
     }
     eprintln!("total {:.2} s", t0.elapsed().as_secs_f64());
-    println!("deg accepted rejected calls");
+    println!("deg accepted rejected calls held");
     for (i, b) in bins.iter().enumerate() {
-        println!("{:4} {:6} {:6} {:6}", i * 10, b[0], b[1], b[2]);
+        println!("{:4} {:6} {:6} {:6} {:6}", i * 10, b[0], b[1], b[2], b[3]);
     }
     Ok(())
 }

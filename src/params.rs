@@ -181,6 +181,7 @@ parameters! {
     elastic_iteration_limit: "elasticIterationLimit", Integer, Fixed, "1", None, 40.0, [1.0, 1000.0], "Largest Newton iterations of one coupled film-deflection solve; a solve that needs more fails the step (fmi2Discard, the state kept at the last good time)";
     cavitation_model: "cavitationModel", Integer, Fixed, "1", None, 0.0, [0.0, 1.0], "Film cavitation model: 0 = Reynolds (p >= 0, mass not conserved, cavitated zones shear as a full film), 1 = mass-conserving JFO (Elrod-Adams p-theta, Ausas et al. 2007; film fraction theta in the state, shear scaled by theta; docs/cavitation.md)";
     oil_supply_thickness: "oilSupplyThickness", Real, Fixed, "m", Some("um"), 0.01, [0.0, 1.0], "Uniform liner oil film meeting the skirt's leading edge (with cavitationModel = 1): the inflow is min(oilSupplyThickness, gap) u/2; the default 10 mm exceeds every gap, i.e. fully flooded";
+    held_gap_reuse: "heldGapReuse", Boolean, Fixed, "1", None, 1.0, [0.0, 1.0], "Film reuse across steps: after a film solve whose check passed, the next two integrator steps take that film re-solved for their squeeze rates and piston velocity (same gap and factor; loads carried to their positions by a secant stiffness) instead of new solves; each solve checks the reuse error against a tenth of the tolerance (docs/architecture.md, Held-gap steps). Rigid Reynolds film on a round bore only; 0 = a film solve in every step";
 }
 
 impl ParamSpec {

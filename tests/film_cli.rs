@@ -211,7 +211,8 @@ fn an_engine_files_bore_table_is_read_relative_to_it() {
     let bore_engine = dir.join("bore.json");
     std::fs::write(&bore_engine, r#"{"boreDistortionFile": "tables/wide.csv"}"#).unwrap();
     let wide_engine = dir.join("wide.json");
-    std::fs::write(&wide_engine, r#"{"clearance": 54e-6}"#).unwrap();
+    // (without held-gap steps, which a distorted bore does not take)
+    std::fs::write(&wide_engine, r#"{"clearance": 54e-6, "heldGapReuse": 0}"#).unwrap();
     let summary = |engine: &std::path::Path, out: &str| {
         let out = dir.join(out);
         let o = piston(&[

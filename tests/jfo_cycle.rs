@@ -227,7 +227,7 @@ fn reynolds_mode_stays_within_0_05_percent_of_main_and_is_pinned_bit_for_bit() {
             "frictionPowerLossW",
             s.friction_power_loss_w,
             "170.62253766696804",
-            "170.62253766694872",
+            "170.62787561242783",
             "170.62408713090895",
             5e-4,
         ),
@@ -235,7 +235,7 @@ fn reynolds_mode_stays_within_0_05_percent_of_main_and_is_pinned_bit_for_bit() {
             "peakSideForceN",
             s.peak_side_force_n,
             "6903.121811215753",
-            "6903.121811379721",
+            "6903.0655080781335",
             "6903.534719175992",
             5e-4,
         ),
@@ -243,7 +243,7 @@ fn reynolds_mode_stays_within_0_05_percent_of_main_and_is_pinned_bit_for_bit() {
             "minFilmThicknessM",
             s.min_film_thickness_m,
             "2.4997555534806963e-5",
-            "2.4997555535149907e-5",
+            "2.4993154563990346e-05",
             "0.000024997571788982706",
             1e-3,
         ),
@@ -251,7 +251,7 @@ fn reynolds_mode_stays_within_0_05_percent_of_main_and_is_pinned_bit_for_bit() {
             "peakLateralKineticEnergyJ",
             s.peak_lateral_kinetic_energy_j,
             "5.116799087808159e-5",
-            "5.116799087566152e-5",
+            "5.1161015976916344e-05",
             "0.00005116873905910472",
             1e-3,
         ),
@@ -259,7 +259,7 @@ fn reynolds_mode_stays_within_0_05_percent_of_main_and_is_pinned_bit_for_bit() {
             "peakFilmPressurePa",
             s.peak_film_pressure_pa,
             "2190928.681130869",
-            "2190928.6860932237",
+            "2191066.845411298",
             "2190450.503521636",
             1e-3,
         ),
@@ -267,7 +267,7 @@ fn reynolds_mode_stays_within_0_05_percent_of_main_and_is_pinned_bit_for_bit() {
             "lastCycleChangeM",
             s.last_cycle_change_m,
             "2.7111698544732304e-5",
-            "2.7111698544925332e-5",
+            "2.7120326341464473e-05",
             "0.000027112533294552647",
             1e-3,
         ),
@@ -423,7 +423,11 @@ fn the_flooded_mass_conserving_cycle_takes_at_most_twice_the_reynolds_film_calls
         };
         let gas = GasForce::reference(&p);
         let w = 1680.0 * PI / 30.0;
-        let mut mb = Multibody::new(MechanismConfig::from_parameters(&p), 0.0, w).unwrap();
+        let mut cfg = MechanismConfig::from_parameters(&p);
+        // Issue 13's target is against a film solve in every step (no held-gap steps,
+        // which the mass-conserving film does not take anyway).
+        cfg.held_gap_reuse = false;
+        let mut mb = Multibody::new(cfg, 0.0, w).unwrap();
         let mut film = FilmSolver::new(&p).unwrap();
         let n = 1440;
         let dt = 4.0 * PI / n as f64 / w;

@@ -258,7 +258,13 @@ fn absurd_parameters_are_refused_naming_the_parameter_and_its_range() {
         }
     }
     eprintln!("parameters: {cases} refused values");
-    assert!(cases >= 2 * 7 * PARAMETERS.len(), "{cases}");
+    // at least 7 refused values per Real or Integer parameter and 2 per Boolean, in
+    // both phases
+    let floor: usize = PARAMETERS
+        .iter()
+        .map(|s| if s.kind == ParamKind::Boolean { 2 } else { 7 })
+        .sum();
+    assert!(cases >= 2 * floor, "{cases} < {}", 2 * floor);
 }
 
 /// Parameter values each in range but inconsistent together, and the words the refusal

@@ -424,6 +424,12 @@ impl PistonModel {
         self.multibody.force_evaluations()
     }
 
+    /// Turns film reuse across steps on or off (`MechanismConfig::held_gap_reuse`, set
+    /// from the `heldGapReuse` parameter at construction).
+    pub fn set_held_gap_reuse(&mut self, on: bool) {
+        self.multibody.config_mut().held_gap_reuse = on;
+    }
+
     /// The integrator's totals since the start (steps accepted and rejected, skirt
     /// calls, Jacobian rebuilds).
     pub fn step_totals(&self) -> crate::multibody::StepReport {

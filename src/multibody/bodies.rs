@@ -119,6 +119,10 @@ pub struct MechanismConfig {
     pub tolerance: f64,
     /// Highest BDF order the integrator may use (1..=5).
     pub bdf_max_order: usize,
+    /// Film reuse across steps (`heldGapReuse`): the steps after a film solve whose
+    /// check passed take the held-gap load of that solve instead of a new one
+    /// (`integrator`'s module docs, "Held-gap steps").
+    pub held_gap_reuse: bool,
     /// Project each accepted step back onto Φ = 0 and Φ̇ = 0 (mass-metric projection,
     /// on top of Baumgarte). On in the product; off to see what Baumgarte alone does.
     pub project_constraints: bool,
@@ -152,6 +156,7 @@ impl MechanismConfig {
             baumgarte_beta_per_s: p.baumgarte_beta,
             tolerance: p.tolerance,
             bdf_max_order: 5,
+            held_gap_reuse: p.held_gap_reuse != 0.0,
             project_constraints: true,
             crank_angle_start_rad: p.crank_angle_start,
         }

@@ -45,6 +45,34 @@
 //! and the friction work is the one of the last film solve (at the last Newton iterate)
 //! carried over the last correction by the linearisation (`outputs::accepted_load`).
 //!
+//! # Held-gap steps
+//! With `MechanismConfig::held_gap_reuse` (the `heldGapReuse` parameter, on by default)
+//! a step may take, in its first Newton iteration, the *held-gap load* instead of a film
+//! solve ([`SkirtForceModel::held_gap_load`]): the film of the last solve on the accepted
+//! trajectory (its gap, K and factor) re-solved for the step's squeeze rates and piston
+//! velocity. At a fixed gap the Reynolds film is linear in those
+//! (b = (u/u₀) b₀ + ė_t b_t + ė_b b_b), so only the right-hand side and the cavitation
+//! set change; the figures
+//! are then carried from the base's positions to the step's by the held-gap stiffness
+//! S (lateral force, moment, friction, peak film pressure, asperity force per metre of
+//! e_t, e_b). S starts from the finite-difference stiffness of each full Jacobian
+//! refresh and takes a Broyden (secant) update at every check: the film stiffness of a
+//! refresh many steps old is no better than none (the check below measured the same
+//! errors with it and with S = 0), the secant along the motion is about 20× better.
+//!
+//! The policy, all of it in the serialised state (so a restored run continues bit for
+//! bit): every step that solves the film and has a held base *checks* first — the
+//! held-gap load at the step's predictor (three steps from its base after a run of two)
+//! against the solve there, as the change of the step's solution the difference makes
+//! ((c₀ I − J)⁻¹ applied to it, in the error norm, like Newton's test). When that is at
+//! most [`HELD_GAP_KAPPA`] = 0.1 of the tolerance, the next [`HELD_GAP_RUN`] = 2 steps
+//! take held-gap loads from this step's solve. Later Newton iterations always solve. A
+//! Jacobian refresh after a held-gap step first solves the film at the stored state (its
+//! finite differences are taken against a solve). On the reference cycle this takes
+//! 780–810 film solves and about 1 430 held-gap loads (a third of a solve's cost each)
+//! instead of about 1 600 solves, and moves the figures by what twice the tolerance
+//! moves them (`tests/held_gap.rs`).
+//!
 //! # Error control
 //! Local error ≈ (y_{n+1} − y_pred) / [(t_{n+1} − t_{n−k}) Σ_j 1/(t_{n+1} − t_{n+1−j})],
 //! y_pred the polynomial through the k+1 previous points, measured in the weighted RMS
@@ -164,6 +192,8 @@ pub struct StepReport {
     pub force_evaluations: u64,
     /// Newton Jacobian rebuilds.
     pub jacobian_refreshes: u64,
+    /// Held-gap loads (cheaper than a film solve, not counted in `force_evaluations`).
+    pub held_evaluations: u64,
 }
 
 /// Inputs as functions of time within one call.
@@ -252,6 +282,47 @@ struct NewtonOutcome {
     last: Option<Eval>,
     converged: bool,
     slow: bool,
+    /// The last evaluation was a held-gap load.
+    last_held: bool,
+    /// The check's measure of the held-gap load's error (see [`FirstCall::Check`]) and
+    /// the held-gap stiffness updated by the check's secant.
+    check: Option<(f64, [[f64; 2]; HELD_ROWS])>,
+}
+
+/// What the first Newton iteration of a step evaluates.
+#[derive(Clone, Copy)]
+enum FirstCall {
+    /// A film solve.
+    Solve,
+    /// The held-gap load of the film solved at this base (no film solve).
+    Held(SkirtKinematics),
+    /// A film solve, and the held-gap load of the film at this base at the same state:
+    /// the change of the step's solution that the difference makes, in the error norm
+    /// (the Newton matrix applied to it), measures the held-gap load's error.
+    Check(SkirtKinematics),
+}
+
+/// The largest change of a step's solution (weighted RMS, in units of the error
+/// tolerance) that the held-gap load may make, measured at the check step (three steps
+/// from its base after a run of two), for the next steps to take it.
+const HELD_GAP_KAPPA: f64 = 0.1;
+
+/// Held-gap steps after a film solve whose check passed.
+const HELD_GAP_RUN: u8 = 2;
+
+/// Figures a held-gap load carries to its state's positions by the held-gap stiffness:
+/// lateral force, moment, friction, peak film pressure, asperity lateral force.
+pub(crate) const HELD_ROWS: usize = 5;
+
+/// The [`HELD_ROWS`] figures of a load.
+fn held_figures(l: &SkirtLoad) -> [f64; HELD_ROWS] {
+    [
+        l.lateral_force_n,
+        l.moment_about_pin_nm,
+        l.friction_force_n,
+        l.max_film_pressure_pa,
+        l.lateral_contact_force_n,
+    ]
 }
 
 /// The integrator working on one state during one call.
@@ -382,6 +453,79 @@ impl<'a> Stepper<'a> {
         })
     }
 
+    /// ẏ at (y, t) with the held-gap load of the film solved at `base`
+    /// ([`SkirtForceModel::held_gap_load`]), carried to y's positions by the stored
+    /// stiffness; `None` if the model offers none here (or no stiffness is stored).
+    fn eval_held(
+        &mut self,
+        y: &[f64; NY],
+        t: f64,
+        base: &SkirtKinematics,
+    ) -> Result<Option<Eval>, Fail> {
+        if !self.st.stiffness_valid {
+            return Ok(None);
+        }
+        if y.iter().any(|x| !x.is_finite()) {
+            return Err(Fail::NonFinite);
+        }
+        let (q, v) = split(y);
+        let mut kin = skirt_kinematics(self.cfg, &q, &v);
+        kin.time_s = t;
+        let Some(mut load) = self.skirt.held_gap_load(base, &kin).map_err(Fail::Skirt)? else {
+            return Ok(None);
+        };
+        self.st.held_evaluations += 1;
+        let s = &self.st.held_stiffness;
+        let dp = [kin.e_top_m - base.e_top_m, kin.e_bottom_m - base.e_bottom_m];
+        let d: [f64; HELD_ROWS] = std::array::from_fn(|i| s[i][0] * dp[0] + s[i][1] * dp[1]);
+        load.lateral_force_n += d[0];
+        load.moment_about_pin_nm += d[1];
+        load.friction_force_n += d[2];
+        load.max_film_pressure_pa = (load.max_film_pressure_pa + d[3]).max(0.0);
+        load.lateral_contact_force_n += d[4];
+        let lv = load_vector(&load);
+        if lv.iter().any(|x| !x.is_finite()) {
+            return Err(Fail::Skirt(SkirtError::NonFiniteResult));
+        }
+        let dy = self.dynamics(&q, &v, t, &lv)?;
+        Ok(Some(Eval {
+            f: state_derivative(&v, &dy),
+            load,
+            kin,
+        }))
+    }
+
+    /// The held-gap stiffness after a check at `base`: a Broyden (rank-one secant)
+    /// update along the change of (e_t, e_b) from `base` to the check's state, so that
+    /// the held-gap load `probe` plus the stiffness times that change gives the film
+    /// solve `solved` there (the held-gap load is exact in the rates and the velocity, so
+    /// the difference is the positions' effect).
+    fn secant_stiffness(
+        &self,
+        base: &SkirtKinematics,
+        probe: &Eval,
+        solved: &Eval,
+    ) -> [[f64; 2]; HELD_ROWS] {
+        let mut s = self.st.held_stiffness;
+        let dp = [
+            probe.kin.e_top_m - base.e_top_m,
+            probe.kin.e_bottom_m - base.e_bottom_m,
+        ];
+        let norm2 = dp[0] * dp[0] + dp[1] * dp[1];
+        if !(norm2 > 0.0 && norm2.is_finite()) {
+            return s;
+        }
+        let (a, b) = (held_figures(&solved.load), held_figures(&probe.load));
+        for i in 0..HELD_ROWS {
+            // probe.load already holds the stiffness part s·dp, so a − b is the secant
+            // residual.
+            let r = a[i] - b[i];
+            s[i][0] += r * dp[0] / norm2;
+            s[i][1] += r * dp[1] / norm2;
+        }
+        s
+    }
+
     fn dynamics(
         &self,
         q: &[f64; NQ],
@@ -447,6 +591,22 @@ impl<'a> Stepper<'a> {
             JacobianKind::Full
         };
         let base = self.st.load_kinematics;
+        if self.st.load_held {
+            // The stored load is a held-gap load: the linearisation needs the film's own
+            // load at the base (the finite differences below are against it).
+            self.st.force_evaluations += 1;
+            let l = self
+                .skirt
+                .skirt_load_without_rates(&base)
+                .map_err(Fail::Skirt)?;
+            if !load_vector(&l).iter().all(|x| x.is_finite()) {
+                return Err(Fail::Skirt(SkirtError::NonFiniteResult));
+            }
+            self.st.load = l;
+            self.st.load_held = false;
+            self.st.held_base = Some(base);
+            self.st.reuse_left = 0;
+        }
         // The damping of the base load, before any other call: the skirt model then
         // still holds the solve at `base` (the last call on the accepted trajectory), or
         // re-solves there (a history-dependent film after its commit).
@@ -456,10 +616,13 @@ impl<'a> Stepper<'a> {
             .map_err(Fail::Skirt)?;
         // A history-dependent film linearises about its own (steady) solve at `base`
         // (`SkirtForceModel::linearisation_load`); otherwise the accepted load.
-        let base_load = match self.skirt.linearisation_load(&base).map_err(Fail::Skirt)? {
-            Some(l) => load_vector(&l),
-            None => load_vector(&self.st.load),
+        let base_full = match self.skirt.linearisation_load(&base).map_err(Fail::Skirt)? {
+            Some(l) => l,
+            None => self.st.load,
         };
+        let base_load = load_vector(&base_full);
+        let base_figures = held_figures(&base_full);
+        let mut held_stiffness = self.st.held_stiffness;
         if rates.iter().flatten().any(|x| !x.is_finite()) {
             return Err(Fail::Skirt(SkirtError::NonFiniteResult));
         }
@@ -490,6 +653,9 @@ impl<'a> Stepper<'a> {
                 for (row, (a, b)) in lv.iter().zip(&base_load).enumerate() {
                     lin.d_load_d_positions[row][col] = (a - b) / delta;
                 }
+                for (row, (a, b)) in held_figures(&l).iter().zip(&base_figures).enumerate() {
+                    held_stiffness[row][col] = (a - b) / delta;
+                }
             }
             if lin
                 .d_load_d_positions
@@ -498,6 +664,9 @@ impl<'a> Stepper<'a> {
                 .any(|x| !x.is_finite())
             {
                 return Err(Fail::Skirt(SkirtError::NonFiniteResult));
+            }
+            if held_stiffness.iter().flatten().all(|x| x.is_finite()) {
+                self.st.held_stiffness = held_stiffness;
             }
             self.st.stiffness_valid = true;
         }
@@ -656,15 +825,15 @@ impl<'a> Stepper<'a> {
     }
 
     /// The Newton iteration of one BDF step from the predictor `y_pred` with the
-    /// iteration matrix `nm` (c₀, the history term and the error weights of the step).
+    /// iteration matrix `nm` (c₀, the history term and the error weights of the step),
+    /// its first evaluation as `first` says.
     fn newton_iterations(
         &mut self,
         nm: &NewtonMatrix,
-        y_pred: [f64; NY],
-        hist_term: &[f64; NY],
-        c0: f64,
+        (y_pred, hist_term, c0): ([f64; NY], &[f64; NY], f64),
         weights: &[f64; NY],
         t_new: f64,
+        first: FirstCall,
     ) -> Result<NewtonOutcome, Fail> {
         let mut y_it = y_pred;
         let mut eta = self.st.newton_rate.max(f64::EPSILON).powf(0.8);
@@ -672,8 +841,33 @@ impl<'a> Stepper<'a> {
         let mut last: Option<Eval> = None;
         let mut converged = false;
         let mut slow = false;
+        let mut last_held = false;
+        let mut check = None;
         for it in 0..NEWTON_MAX_ITER {
-            let e = self.eval(&y_it, t_new)?;
+            let held = match (it, first) {
+                (0, FirstCall::Held(base)) => self.eval_held(&y_it, t_new, &base)?,
+                _ => None,
+            };
+            last_held = held.is_some();
+            let e = match held {
+                Some(e) => e,
+                None => {
+                    let probe = match (it, first) {
+                        (0, FirstCall::Check(base)) => self.eval_held(&y_it, t_new, &base)?,
+                        _ => None,
+                    };
+                    let e = self.eval(&y_it, t_new)?;
+                    if let (Some(p), FirstCall::Check(base)) = (probe, first) {
+                        let mut r = SVector::<f64, NY>::zeros();
+                        for i in 0..NY {
+                            r[i] = e.f[i] - p.f[i];
+                        }
+                        let dv = nm.solve(&r).ok_or(Fail::Singular)?;
+                        check = Some((wrms(&dv, weights), self.secant_stiffness(&base, &p, &e)));
+                    }
+                    e
+                }
+            };
             let mut r = SVector::<f64, NY>::zeros();
             for i in 0..NY {
                 r[i] = -(c0 * y_it[i] + hist_term[i] - e.f[i]);
@@ -712,6 +906,8 @@ impl<'a> Stepper<'a> {
             last,
             converged,
             slow,
+            last_held,
+            check,
         })
     }
 
@@ -786,9 +982,18 @@ impl<'a> Stepper<'a> {
         }
         // Newton iteration matrix, taken out of the stepper for the iteration (`eval`
         // borrows the stepper) and put back on every path, failures included.
+        let first = match self.st.held_base {
+            _ if !self.cfg.held_gap_reuse => FirstCall::Solve,
+            Some(base) if self.st.reuse_left > 0 => FirstCall::Held(base),
+            Some(base) => FirstCall::Check(base),
+            None => FirstCall::Solve,
+        };
         let mut newton = std::mem::take(self.newton);
         let outcome = match newton.matrix(&self.st.jacobian, c[0]) {
-            Some(nm) => self.newton_iterations(nm, y_pred, &hist_term, c[0], &weights, t_new),
+            Some(nm) => {
+                let eqs = (y_pred, &hist_term, c[0]);
+                self.newton_iterations(nm, eqs, &weights, t_new, first)
+            }
             None => Err(Fail::Singular),
         };
         *self.newton = newton;
@@ -798,6 +1003,8 @@ impl<'a> Stepper<'a> {
             last,
             converged,
             slow,
+            last_held,
+            check,
         } = outcome?;
         let last = match (converged, last) {
             (true, Some(l)) => l,
@@ -888,6 +1095,23 @@ impl<'a> Stepper<'a> {
             self.st.load = last.load;
             self.st.load_kinematics = last.kin;
             self.st.load_valid = true;
+            // The held-gap policy: after a held-gap step a film solve with a check; after
+            // a solve the next step takes the held-gap load of this solve if the check
+            // just made passed.
+            self.st.load_held = last_held;
+            if last_held {
+                self.st.reuse_left = self.st.reuse_left.saturating_sub(1);
+            } else {
+                self.st.held_base = Some(last.kin);
+                self.st.reuse_left = if check.is_some_and(|c| c.0 <= HELD_GAP_KAPPA) {
+                    HELD_GAP_RUN
+                } else {
+                    0
+                };
+                if let Some((_, s)) = check {
+                    self.st.held_stiffness = s;
+                }
+            }
             // Friction work, trapezoidal over the step, with the loads at the states.
             let p_new = (accepted_load(self.cfg, self.st).friction_force_n
                 * self.st.y[NQ + PISTON + 1])

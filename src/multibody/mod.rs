@@ -136,6 +136,11 @@ impl Multibody {
             steps_accepted: 0,
             steps_rejected: 0,
             jacobian_refreshes: 0,
+            held_base: None,
+            reuse_left: 0,
+            load_held: false,
+            held_evaluations: 0,
+            held_stiffness: [[0.0; 2]; integrator::HELD_ROWS],
         };
         Ok(Self {
             config,
@@ -147,6 +152,12 @@ impl Multibody {
     /// The mechanism configuration.
     pub fn config(&self) -> &MechanismConfig {
         &self.config
+    }
+
+    /// The mechanism configuration, to change settings that need no new state (such
+    /// as `held_gap_reuse`).
+    pub fn config_mut(&mut self) -> &mut MechanismConfig {
+        &mut self.config
     }
 
     /// The complete dynamic state (a snapshot when cloned).
@@ -177,6 +188,7 @@ impl Multibody {
             steps_rejected: self.state.steps_rejected,
             force_evaluations: self.state.force_evaluations,
             jacobian_refreshes: self.state.jacobian_refreshes,
+            held_evaluations: self.state.held_evaluations,
         }
     }
 
@@ -320,6 +332,7 @@ impl Multibody {
             st.steps_rejected,
             st.force_evaluations,
             st.jacobian_refreshes,
+            st.held_evaluations,
         );
         {
             let mut stepper = Stepper::new(&self.config, call, skirt, st, &mut self.newton);
@@ -343,6 +356,7 @@ impl Multibody {
             steps_rejected: st.steps_rejected - before.1,
             force_evaluations: st.force_evaluations - before.2,
             jacobian_refreshes: st.jacobian_refreshes - before.3,
+            held_evaluations: st.held_evaluations - before.4,
         };
         Ok(report)
     }

@@ -9,7 +9,7 @@
 
 use super::bodies::{NQ, NY};
 use super::forces::LinearisedSkirt;
-use super::integrator::{MAX_HISTORY, MAX_ORDER};
+use super::integrator::{HELD_ROWS, MAX_HISTORY, MAX_ORDER};
 use crate::skirt::{SkirtKinematics, SkirtLoad};
 use nalgebra::SMatrix;
 use thiserror::Error;
@@ -17,7 +17,7 @@ use thiserror::Error;
 /// Magic bytes at the start of a serialized state.
 pub const STATE_MAGIC: [u8; 4] = *b"PMBS";
 /// Version of the byte layout.
-pub const STATE_VERSION: u32 = 3;
+pub const STATE_VERSION: u32 = 4;
 
 /// Why a state blob was refused (the state is left unchanged).
 #[derive(Debug, Clone, PartialEq, Error)]
@@ -127,6 +127,21 @@ pub struct MultibodyState {
     pub steps_rejected: u64,
     /// Jacobian rebuilds.
     pub jacobian_refreshes: u64,
+    /// Kinematics of the last full film solve on the accepted trajectory, the base of
+    /// the held-gap loads (`SkirtForceModel::held_gap_load`); None before the first.
+    pub held_base: Option<SkirtKinematics>,
+    /// How many of the next steps may take the held-gap load in their first Newton
+    /// iteration (set when a check of the held-gap load's error passes).
+    pub reuse_left: u8,
+    /// Whether `load` is a held-gap load (not a film solve).
+    pub load_held: bool,
+    /// Held-gap loads since the start (not counted in `force_evaluations`).
+    pub held_evaluations: u64,
+    /// ∂/∂(e_t, e_b) of the figures a held-gap load is carried by to its state's
+    /// positions (lateral force, moment, friction, peak film pressure, asperity lateral
+    /// force; per metre): the finite-difference stiffness of the last full Jacobian
+    /// refresh, updated by each check's secant.
+    pub held_stiffness: [[f64; 2]; HELD_ROWS],
 }
 
 impl MultibodyState {
@@ -195,6 +210,22 @@ impl MultibodyState {
         w.u64(self.steps_accepted);
         w.u64(self.steps_rejected);
         w.u64(self.jacobian_refreshes);
+        match &self.held_base {
+            Some(k) => {
+                w.u8(1);
+                write_kinematics(&mut w, k);
+            }
+            None => {
+                w.u8(0);
+                write_kinematics(&mut w, &SkirtKinematics::default());
+            }
+        }
+        w.u8(self.reuse_left);
+        w.u8(u8::from(self.load_held));
+        w.u64(self.held_evaluations);
+        for row in &self.held_stiffness {
+            w.fs(row);
+        }
     }
 
     /// Reads a state written by [`MultibodyState::write_bytes`], advancing `input` past
@@ -257,6 +288,16 @@ impl MultibodyState {
         let steps_accepted = r.u64()?;
         let steps_rejected = r.u64()?;
         let jacobian_refreshes = r.u64()?;
+        let has_held = r.flag("held_base")?;
+        let held = read_kinematics(&mut r)?;
+        let held_base = has_held.then_some(held);
+        let reuse_left = r.u8()?;
+        let load_held = r.flag("load_held")?;
+        let held_evaluations = r.u64()?;
+        let mut held_stiffness = [[0.0; 2]; HELD_ROWS];
+        for row in held_stiffness.iter_mut() {
+            *row = r.arr::<2>()?;
+        }
         if !(step_next_s.is_finite() && step_next_s > 0.0) {
             return Err(StateError::Invalid("step_next_s"));
         }
@@ -296,6 +337,11 @@ impl MultibodyState {
             steps_accepted,
             steps_rejected,
             jacobian_refreshes,
+            held_base,
+            reuse_left,
+            load_held,
+            held_evaluations,
+            held_stiffness,
         })
     }
 }

@@ -956,7 +956,10 @@ fn the_output_load_is_the_load_at_the_accepted_state() {
 #[test]
 fn the_output_load_on_the_reference_film_is_closer_to_the_accepted_state_than_the_last_solve() {
     let p = crate::params::Parameters::default();
-    let cfg = MechanismConfig::from_parameters(&p);
+    let mut cfg = MechanismConfig::from_parameters(&p);
+    // The shift of a film solve's load (held-gap steps store loads that are already
+    // carried to their positions; tests/held_gap.rs measures those).
+    cfg.held_gap_reuse = false;
     let mut film = crate::lubrication::FilmSolver::new(&p).unwrap();
     let mut probe = crate::lubrication::FilmSolver::new(&p).unwrap();
     let mut mb = Multibody::new(cfg.clone(), 0.0, RPM_1680).unwrap();
