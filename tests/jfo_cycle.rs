@@ -202,7 +202,9 @@ fn the_mass_conserving_film_balances_mass_on_every_step_and_over_the_cycle() {
 /// system; docs/architecture.md). Those are the figures of the baseline kernels; a CPU
 /// with AVX2 and FMA runs the kernels with fused multiply-adds, whose figures (session
 /// 13) differ from them by round-off (at most 3e-9 relative, 3e-11 in the first two) and
-/// are pinned as well (`piston_lubrication::lubrication::fused_kernels`).
+/// are pinned as well (`piston_lubrication::lubrication::fused_kernels`). Session 17
+/// re-set both when held-gap steps became the default (`heldGapReuse`; against main at
+/// 0054d65 they moved by at most 2.9e-4, docs/validation.md).
 /// Against the binary built from main before the
 /// mass-conserving film was wired (0054d65) they move by at most issue 12's 0.05 % in
 /// friction power loss and peak sideForce, and by less than 0.1 % in the rest: that
@@ -220,13 +222,13 @@ fn reynolds_mode_stays_within_0_05_percent_of_main_and_is_pinned_bit_for_bit() {
     let r = run_to_periodic(&p, &GasForce::reference(&p), &options, |_, _, _| {}).unwrap();
     let s = &r.summary;
     let fused = piston_lubrication::lubrication::fused_kernels();
-    // (name, value, session 11 pin, session 13 pin with fused multiply-adds, main at
-    // 0054d65, relative bound against main)
+    // (name, value, pin of the baseline kernels, pin with fused multiply-adds (both
+    // session 17), main at 0054d65, relative bound against main)
     for (name, got, pin, pin_fused, main, bound) in [
         (
             "frictionPowerLossW",
             s.friction_power_loss_w,
-            "170.62253766696804",
+            "170.6278756118647",
             "170.62787561242783",
             "170.62408713090895",
             5e-4,
@@ -234,7 +236,7 @@ fn reynolds_mode_stays_within_0_05_percent_of_main_and_is_pinned_bit_for_bit() {
         (
             "peakSideForceN",
             s.peak_side_force_n,
-            "6903.121811215753",
+            "6903.0655082474605",
             "6903.0655080781335",
             "6903.534719175992",
             5e-4,
@@ -242,7 +244,7 @@ fn reynolds_mode_stays_within_0_05_percent_of_main_and_is_pinned_bit_for_bit() {
         (
             "minFilmThicknessM",
             s.min_film_thickness_m,
-            "2.4997555534806963e-5",
+            "2.4993154563962835e-05",
             "2.4993154563990346e-05",
             "0.000024997571788982706",
             1e-3,
@@ -250,7 +252,7 @@ fn reynolds_mode_stays_within_0_05_percent_of_main_and_is_pinned_bit_for_bit() {
         (
             "peakLateralKineticEnergyJ",
             s.peak_lateral_kinetic_energy_j,
-            "5.116799087808159e-5",
+            "5.1161015976059336e-05",
             "5.1161015976916344e-05",
             "0.00005116873905910472",
             1e-3,
@@ -258,7 +260,7 @@ fn reynolds_mode_stays_within_0_05_percent_of_main_and_is_pinned_bit_for_bit() {
         (
             "peakFilmPressurePa",
             s.peak_film_pressure_pa,
-            "2190928.681130869",
+            "2191066.848269401",
             "2191066.845411298",
             "2190450.503521636",
             1e-3,
@@ -266,7 +268,7 @@ fn reynolds_mode_stays_within_0_05_percent_of_main_and_is_pinned_bit_for_bit() {
         (
             "lastCycleChangeM",
             s.last_cycle_change_m,
-            "2.7111698544732304e-5",
+            "2.7120326339064717e-05",
             "2.7120326341464473e-05",
             "0.000027112533294552647",
             1e-3,
