@@ -69,21 +69,29 @@ fn held_gap_steps_keep_the_figures_save_calls_and_restore_bit_for_bit() {
     cycle(&mut solved, &gas, dt, 0);
     cycle(&mut reused, &gas, dt, 0);
     let a = cycle(&mut solved, &gas, dt, 0);
-    // The second cycle of the reused run, with a snapshot a third of the way in.
+    // The second cycle of the reused run, with snapshots at three consecutive steps a
+    // third of the way in (inside a run of held-gap steps and at its check), each
+    // restored in a fresh model and continued to the cycle's end.
     for _ in 0..STEPS / 3 {
         step(&mut reused, &gas, dt);
     }
-    let bytes = PistonModel::serialize(&reused.snapshot());
-    let b = cycle(&mut reused, &gas, dt, STEPS / 3);
-    let mut fresh = PistonModel::new(p.clone(), 0.0).unwrap();
-    let snap = fresh.deserialize(&bytes).unwrap();
-    fresh.restore(&snap);
-    let c = cycle(&mut fresh, &gas, dt, STEPS / 3);
-    assert!(
-        c.bits == b.bits,
-        "the restored run departs from the uninterrupted one"
-    );
-    assert_eq!((c.calls, c.held), (b.calls, b.held));
+    let (mut mid_run, mut after_held) = (false, false);
+    for j in 0..3 {
+        let st = reused.multibody_state();
+        mid_run |= st.reuse_left > 0;
+        after_held |= st.load_held;
+        let bytes = PistonModel::serialize(&reused.snapshot());
+        let mut rest = reused.clone();
+        let b = cycle(&mut rest, &gas, dt, STEPS / 3 + j);
+        let mut fresh = PistonModel::new(p.clone(), 0.0).unwrap();
+        let snap = fresh.deserialize(&bytes).unwrap();
+        fresh.restore(&snap);
+        let c = cycle(&mut fresh, &gas, dt, STEPS / 3 + j);
+        assert!(c.bits == b.bits, "the run restored at step {j} departs");
+        assert_eq!((c.calls, c.held), (b.calls, b.held));
+        step(&mut reused, &gas, dt);
+    }
+    assert!(mid_run && after_held, "{mid_run} {after_held}");
 
     // Figures over a whole cycle of each run (the reused one's continues the first).
     let mut r2 = PistonModel::new(p.clone(), 0.0).unwrap();
@@ -102,7 +110,7 @@ fn held_gap_steps_keep_the_figures_save_calls_and_restore_bit_for_bit() {
         a.calls,
         r.held
     );
-    // Measured 9.4e-6 and 5.2e-5 (issue 12 allows 5e-4).
+    // Measured 3.1e-5 and 8.2e-6 (issue 12 allows 5e-4).
     // Sample by sample: the largest sideForce and maxFilmPressure differences, relative
     // to the cycle's peaks.
     let peak_p = a.samples.iter().fold(0.0f64, |m, s| m.max(s.1));

@@ -1563,10 +1563,13 @@ impl FilmSolver {
         // the solve at `last` (`load_rate_derivatives`); K and the Gauss-point arrays
         // stay those at `base`.
         self.factor_valid = false;
+        // Not held while the solve runs: a failed one may leave a partial factor.
+        self.held_at = None;
         let stats = match self.system.solve_held(scale, k.de_top_m_s, k.de_bottom_m_s) {
             Some(r) => r?,
             None => return Ok(None),
         };
+        self.held_at = Some(*base);
         self.last_stats = stats;
         let g = &*self.gauss;
         let [film] = pressure_loads(

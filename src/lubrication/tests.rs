@@ -1718,8 +1718,66 @@ fn the_held_gap_load_is_the_solve_at_the_same_gap() {
         "max pressure",
     );
     assert_eq!(held.cavitated_fraction, solved.cavitated_fraction);
-    // The set did move: the base's own solve differs.
-    assert!((s.skirt_load(&base).unwrap().lateral_force_n - held.lateral_force_n).abs() > 1.0);
+    // The set did move.
+    let mut at_base = solver();
+    at_base.skirt_load(&base).unwrap();
+    assert_ne!(at_base.cavitation_state(), s.cavitation_state());
+    // A second held-gap load at the same base (the factor left by the first) is the one
+    // of a fresh solver with that set.
+    let k3 = kin(20e-6, -10e-6, 0.015, -0.01, 8.0);
+    let set = s.cavitation_state();
+    let again = s.held_gap_load(&base, &k3).unwrap().unwrap();
+    let mut fresh = solver();
+    fresh.set_cavitation_state(&set).unwrap();
+    assert_eq!(
+        format!("{again:?}"),
+        format!("{:?}", fresh.held_gap_load(&base, &k3).unwrap().unwrap())
+    );
+    let solved3 = solver().skirt_load(&k3).unwrap();
+    close(
+        again.lateral_force_n,
+        solved3.lateral_force_n,
+        f,
+        "lateral, second",
+    );
+
+    // Near contact and sliding slowly (the sliding sign's smooth part): the asperity
+    // friction and its moment change with the velocity.
+    let slow = kin(49.5e-6, 45e-6, -0.02, 0.03, 0.6e-3);
+    let slower = kin(49.5e-6, 45e-6, 0.01, -0.01, 0.9e-3);
+    let mut c1 = solver();
+    let at_slow = c1.skirt_load(&slow).unwrap();
+    assert!(at_slow.friction_contact_force_n.abs() > 1e-3 * at_slow.lateral_contact_force_n.abs());
+    let held_c1 = c1.held_gap_load(&slow, &slower).unwrap().unwrap();
+    let solved_c1 = solver().skirt_load(&slower).unwrap();
+    assert!(
+        (at_slow.friction_contact_force_n / solved_c1.friction_contact_force_n - 1.0).abs() > 0.1
+    );
+    let fc = solved_c1.lateral_force_n.abs();
+    close(
+        held_c1.lateral_force_n,
+        solved_c1.lateral_force_n,
+        fc,
+        "lateral, contact",
+    );
+    close(
+        held_c1.moment_about_pin_nm,
+        solved_c1.moment_about_pin_nm,
+        fc * 0.05,
+        "moment, contact",
+    );
+    close(
+        held_c1.friction_contact_force_n,
+        solved_c1.friction_contact_force_n,
+        solved_c1.friction_contact_force_n.abs(),
+        "asperity friction",
+    );
+    close(
+        held_c1.friction_force_n,
+        solved_c1.friction_force_n,
+        solved_c1.friction_force_n.abs(),
+        "friction, contact",
+    );
 
     // A solve elsewhere since: the held-gap load recomputes the film at the base first
     // and gives the same bits as with the film held.

@@ -337,6 +337,10 @@ impl PistonModel {
                 value: viscosity_pa_s,
                 reason: "must be finite and positive",
             })?;
+        if viscosity_pa_s != self.params.oil_viscosity {
+            // The held-gap stiffness is of the old oil: check before reusing the film.
+            self.multibody.forget_held_gap_run();
+        }
         self.params = p;
         Ok(())
     }
@@ -439,6 +443,11 @@ impl PistonModel {
     /// Totals of the elastic skirt's coupled film calls (None when rigid).
     pub fn elastic_totals(&self) -> Option<crate::lubrication::ehd::EhdTotals> {
         self.film.elastic_totals()
+    }
+
+    /// The multibody state (read only; diagnostics and tests).
+    pub fn multibody_state(&self) -> &MultibodyState {
+        self.multibody.state()
     }
 
     /// The multibody outputs (reactions, residuals, the full last skirt load).

@@ -43,7 +43,8 @@
 //! and the reference cycle's figures moved by at most 2.2e-4 with the change (peak film pressure; friction loss 9e-6, peak sideForce 6e-5), inside what the
 //! tolerance itself leaves (0.07 % against a run at 1e-7). The load kept for the outputs
 //! and the friction work is the one of the last film solve (at the last Newton iterate)
-//! carried over the last correction by the linearisation (`outputs::accepted_load`).
+//! carried over the last correction by the linearisation (`outputs::accepted_load`);
+//! after a held-gap step (below) it is that step's held-gap load.
 //!
 //! # Held-gap steps
 //! With `MechanismConfig::held_gap_reuse` (the `heldGapReuse` parameter, on by default)
@@ -308,7 +309,7 @@ enum FirstCall {
 const HELD_GAP_KAPPA: f64 = 0.1;
 
 /// Held-gap steps after a film solve whose check passed.
-const HELD_GAP_RUN: u8 = 2;
+pub(crate) const HELD_GAP_RUN: u8 = 2;
 
 /// Figures a held-gap load carries to its state's positions by the held-gap stiffness:
 /// lateral force, moment, friction, peak film pressure, asperity lateral force.
@@ -471,7 +472,9 @@ impl<'a> Stepper<'a> {
         let (q, v) = split(y);
         let mut kin = skirt_kinematics(self.cfg, &q, &v);
         kin.time_s = t;
-        let Some(mut load) = self.skirt.held_gap_load(base, &kin).map_err(Fail::Skirt)? else {
+        // The held-gap load is optional: where it fails (a cavitation set that does not
+        // settle, a factor that is not positive definite), the step solves instead.
+        let Ok(Some(mut load)) = self.skirt.held_gap_load(base, &kin) else {
             return Ok(None);
         };
         self.st.held_evaluations += 1;
@@ -484,8 +487,8 @@ impl<'a> Stepper<'a> {
         load.max_film_pressure_pa = (load.max_film_pressure_pa + d[3]).max(0.0);
         load.lateral_contact_force_n += d[4];
         let lv = load_vector(&load);
-        if lv.iter().any(|x| !x.is_finite()) {
-            return Err(Fail::Skirt(SkirtError::NonFiniteResult));
+        if lv.iter().any(|x| !x.is_finite()) || !load.max_film_pressure_pa.is_finite() {
+            return Ok(None);
         }
         let dy = self.dynamics(&q, &v, t, &lv)?;
         Ok(Some(Eval {
@@ -517,6 +520,11 @@ impl<'a> Stepper<'a> {
         }
         let (a, b) = (held_figures(&solved.load), held_figures(&probe.load));
         for i in 0..HELD_ROWS {
+            if i == 3 && b[i] == 0.0 {
+                // The probe's peak pressure was clamped at zero: not the held value plus
+                // the stiffness part, so no secant from it.
+                continue;
+            }
             // probe.load already holds the stiffness part s·dp, so a − b is the secant
             // residual.
             let r = a[i] - b[i];

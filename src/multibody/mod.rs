@@ -154,6 +154,12 @@ impl Multibody {
         &self.config
     }
 
+    /// Drops the held-gap steps granted by the last check (the film changed, e.g. its
+    /// viscosity): the next solving step checks again.
+    pub fn forget_held_gap_run(&mut self) {
+        self.state.reuse_left = 0;
+    }
+
     /// The mechanism configuration, to change settings that need no new state (such
     /// as `held_gap_reuse`).
     pub fn config_mut(&mut self) -> &mut MechanismConfig {
