@@ -167,6 +167,20 @@ pub trait SkirtForceModel {
         Ok(None)
     }
 
+    /// [`SkirtLoad::d_load_d_rates`] of the held-gap film at `base` (see
+    /// [`Self::held_gap_load`]; they do not depend on the rates or the velocity): the
+    /// film at `base`'s gap with the cavitation set the model holds, for an iteration
+    /// matrix after a held-gap step without a film solve. Like the held-gap load they
+    /// depend only on `base` and the model's state. `None` where the model offers no
+    /// held-gap load (the default).
+    fn held_rate_derivatives(
+        &mut self,
+        base: &SkirtKinematics,
+    ) -> Result<Option<[[f64; 2]; 3]>, SkirtError> {
+        let _ = base;
+        Ok(None)
+    }
+
     /// The load the integrator's linearisation at `kinematics` is taken about, when it
     /// differs from the accepted load (a history-dependent model evaluated at its
     /// committed time solves a different, steady problem there; the finite-difference

@@ -1440,6 +1440,13 @@ impl SkirtForceModel for FilmSolver {
         self.held_load(base, k)
     }
 
+    fn held_rate_derivatives(
+        &mut self,
+        base: &SkirtKinematics,
+    ) -> Result<Option<[[f64; 2]; 3]>, SkirtError> {
+        self.held_rates(base)
+    }
+
     fn load_rate_derivatives(&mut self, k: &SkirtKinematics) -> Result<[[f64; 2]; 3], SkirtError> {
         if let Some(j) = &self.jfo {
             if j.last_load_at(k).is_none() {
@@ -1528,11 +1535,7 @@ impl FilmSolver {
         base: &SkirtKinematics,
         k: &SkirtKinematics,
     ) -> Result<Option<SkirtLoad>, SkirtError> {
-        if self.jfo.is_some()
-            || self.ehd.is_some()
-            || self.liner.is_some()
-            || self.system.backend() != LinearBackend::Band
-        {
+        if !self.offers_held_gap() {
             return Ok(None);
         }
         check_kinematics(base)?;
@@ -1544,21 +1547,7 @@ impl FilmSolver {
         if !(0.5..=2.0).contains(&scale) {
             return Ok(None);
         }
-        if self.held_at != Some(*base) {
-            // Not held (a solve elsewhere since, a restored state): the same Gauss pass
-            // and assembly as the solve at `base`, and the factor of its K masked with the
-            // current cavitation set, as a solve there leaves it.
-            self.factor_valid = false;
-            self.held_at = None;
-            let free = self.evaluate_gauss_points(base, None);
-            self.system.assemble(&self.inputs);
-            if !self.system.factorise_held() {
-                return Err(solve_error("Reynolds matrix is not positive definite"));
-            }
-            self.held_at = Some(*base);
-            self.held_free = free;
-            self.held_moments = None;
-        }
+        self.hold(base)?;
         // The solve below changes the cavitation set, so the factor is no longer that of
         // the solve at `last` (`load_rate_derivatives`); K and the Gauss-point arrays
         // stay those at `base`.
@@ -1630,6 +1619,46 @@ impl FilmSolver {
         } else {
             Err(SkirtError::NonFiniteResult)
         }
+    }
+
+    /// Whether this model offers held-gap loads (a rigid skirt, the Reynolds film, a
+    /// round bore, the banded backend).
+    fn offers_held_gap(&self) -> bool {
+        self.jfo.is_none()
+            && self.ehd.is_none()
+            && self.liner.is_none()
+            && self.system.backend() == LinearBackend::Band
+    }
+
+    /// Makes the film at `base` the held one, if it is not: the same Gauss pass and
+    /// assembly as the solve at `base`, and the factor of its K masked with the current
+    /// cavitation set, as a solve there leaves it (after a solve elsewhere since, or a
+    /// restored state).
+    fn hold(&mut self, base: &SkirtKinematics) -> Result<(), SkirtError> {
+        if self.held_at == Some(*base) {
+            return Ok(());
+        }
+        self.factor_valid = false;
+        self.held_at = None;
+        let free = self.evaluate_gauss_points(base, None);
+        self.system.assemble(&self.inputs);
+        if !self.system.factorise_held() {
+            return Err(solve_error("Reynolds matrix is not positive definite"));
+        }
+        self.held_at = Some(*base);
+        self.held_free = free;
+        self.held_moments = None;
+        Ok(())
+    }
+
+    /// [`SkirtForceModel::held_rate_derivatives`] of this model.
+    fn held_rates(&mut self, base: &SkirtKinematics) -> Result<Option<[[f64; 2]; 3]>, SkirtError> {
+        if !self.offers_held_gap() {
+            return Ok(None);
+        }
+        check_kinematics(base)?;
+        self.hold(base)?;
+        self.rates_of_last_solve().map(Some)
     }
 
     /// `d_load_d_rates` of the last successful solve (its factor and Gauss-point

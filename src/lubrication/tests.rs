@@ -1815,3 +1815,47 @@ fn the_held_gap_load_is_the_solve_at_the_same_gap() {
     jfo.skirt_load(&base).unwrap();
     assert!(jfo.held_gap_load(&base, &k).unwrap().is_none());
 }
+
+/// The held film's rate derivatives (a cheap Jacobian refresh after a held-gap step)
+/// are those of a solve at the base's gap with the cavitation set the held-gap load
+/// left, bit for bit the same whether the film is held or recomputed (a restored
+/// state), and right after a solve at the base they are that solve's own.
+#[test]
+fn the_held_films_rate_derivatives_are_a_solves_at_its_gap_and_set() {
+    let base = cavitating_case();
+    let mut s = solver();
+    let at_base = s.skirt_load(&base).unwrap();
+    let right_after = s.held_rate_derivatives(&base).unwrap().unwrap();
+    assert_eq!(right_after, at_base.d_load_d_rates);
+    // A held-gap load that moves the set, then the derivatives with that set.
+    let k = kin(20e-6, -10e-6, -0.02, 0.005, 13.0);
+    s.held_gap_load(&base, &k).unwrap().unwrap();
+    let held = s.held_rate_derivatives(&base).unwrap().unwrap();
+    let solved = solver().skirt_load(&k).unwrap().d_load_d_rates;
+    assert_ne!(held, at_base.d_load_d_rates, "the set moved");
+    for (row, (h, x)) in held.iter().zip(&solved).enumerate() {
+        for col in 0..2 {
+            let scale = solved[row].iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            assert!(
+                (h[col] - x[col]).abs() <= 1e-9 * scale,
+                "row {row} col {col}: {} vs {}",
+                h[col],
+                x[col]
+            );
+        }
+    }
+    // Recomputed after a solve elsewhere with the same set: the same bits.
+    let set = s.cavitation_state();
+    let mut fresh = solver();
+    fresh.skirt_load(&kin(5e-6, 3e-6, 0.0, 0.0, 2.0)).unwrap();
+    fresh.set_cavitation_state(&set).unwrap();
+    assert_eq!(fresh.held_rate_derivatives(&base).unwrap().unwrap(), held);
+    // The mass-conserving film offers none.
+    let p = Parameters {
+        cavitation_model: 1.0,
+        ..Parameters::default()
+    };
+    let mut jfo = FilmSolver::new(&p).unwrap();
+    jfo.skirt_load(&base).unwrap();
+    assert!(jfo.held_rate_derivatives(&base).unwrap().is_none());
+}

@@ -67,12 +67,18 @@
 //! against the solve there, as the change of the step's solution the difference makes
 //! ((c₀ I − J)⁻¹ applied to it, in the error norm, like Newton's test). When that is at
 //! most [`HELD_GAP_KAPPA`] = 0.1 of the tolerance, the next [`HELD_GAP_RUN`] = 2 steps
-//! take held-gap loads from this step's solve. Later Newton iterations always solve. A
-//! Jacobian refresh after a held-gap step first solves the film at the stored state (its
-//! finite differences are taken against a solve). On the reference cycle this takes
-//! 780–810 film solves and about 1 430 held-gap loads (a third of a solve's cost each)
-//! instead of about 1 600 solves, and moves the figures by what twice the tolerance
-//! moves them (`tests/held_gap.rs`).
+//! take held-gap loads from this step's solve, or up to [`HELD_GAP_RUN_MAX`] = 3 while
+//! the error, grown with the square of the distance from the base, stays within κ
+//! (`held_run`: r + 1 ≤ d √(κ/c) for a check d steps from its base). Later Newton
+//! iterations of a held-gap step take held-gap loads too, and so do those of a step
+//! whose check passed, from the solve just made (its distance from its base is one
+//! Newton correction, far less than a step); other steps solve in every iteration. A
+//! cheap Jacobian refresh after a held-gap step takes the held film's rate derivatives
+//! ([`SkirtForceModel::held_rate_derivatives`]); a full one first solves the film at the
+//! stored state (its finite differences are taken against a solve). On the reference
+//! cycle this takes 620–670 film solves and about 1 600 held-gap loads (a third of a
+//! solve's cost each) instead of about 1 600 solves, and moves the figures by what
+//! twice the tolerance moves them (`tests/held_gap.rs`).
 //!
 //! # Error control
 //! Local error ≈ (y_{n+1} − y_pred) / [(t_{n+1} − t_{n−k}) Σ_j 1/(t_{n+1} − t_{n+1−j})],
@@ -287,7 +293,9 @@ struct NewtonOutcome {
     last_held: bool,
     /// The check's measure of the held-gap load's error (see [`FirstCall::Check`]) and
     /// the held-gap stiffness updated by the check's secant.
-    check: Option<(f64, [[f64; 2]; HELD_ROWS])>,
+    check: Option<(f64, [[f64; 2]; HELD_ROWS], u8)>,
+    /// The kinematics of the step's last film solve, if it made one.
+    solved: Option<SkirtKinematics>,
 }
 
 /// What the first Newton iteration of a step evaluates.
@@ -310,6 +318,24 @@ const HELD_GAP_KAPPA: f64 = 0.1;
 
 /// Held-gap steps after a film solve whose check passed.
 pub(crate) const HELD_GAP_RUN: u8 = 2;
+
+/// The most held-gap steps after one film solve.
+pub(crate) const HELD_GAP_RUN_MAX: u8 = 3;
+
+/// Held-gap steps after a check that measured `c` (tolerance units) `d` steps from its
+/// base: none above [`HELD_GAP_KAPPA`], else at least [`HELD_GAP_RUN`], and more while
+/// the error, growing with the square of the distance from the base (the secant
+/// stiffness carries the first order), stays within κ: r + 1 ≤ d √(κ / c).
+fn held_run(c: f64, d: f64) -> u8 {
+    if c.is_nan() || c > HELD_GAP_KAPPA {
+        return 0;
+    }
+    let reach = d * (HELD_GAP_KAPPA / c.max(1e-12)).sqrt() - 1.0;
+    if !reach.is_finite() {
+        return HELD_GAP_RUN;
+    }
+    (reach.floor().clamp(0.0, HELD_GAP_RUN_MAX as f64) as u8).max(HELD_GAP_RUN)
+}
 
 /// Figures a held-gap load carries to its state's positions by the held-gap stiffness:
 /// lateral force, moment, friction, peak film pressure, asperity lateral force.
@@ -455,13 +481,14 @@ impl<'a> Stepper<'a> {
     }
 
     /// ẏ at (y, t) with the held-gap load of the film solved at `base`
-    /// ([`SkirtForceModel::held_gap_load`]), carried to y's positions by the stored
-    /// stiffness; `None` if the model offers none here (or no stiffness is stored).
+    /// ([`SkirtForceModel::held_gap_load`]), carried to y's positions by the held-gap
+    /// stiffness `s`; `None` if the model offers none here (or no stiffness is stored).
     fn eval_held(
         &mut self,
         y: &[f64; NY],
         t: f64,
         base: &SkirtKinematics,
+        s: &[[f64; 2]; HELD_ROWS],
     ) -> Result<Option<Eval>, Fail> {
         if !self.st.stiffness_valid {
             return Ok(None);
@@ -478,7 +505,6 @@ impl<'a> Stepper<'a> {
             return Ok(None);
         };
         self.st.held_evaluations += 1;
-        let s = &self.st.held_stiffness;
         let dp = [kin.e_top_m - base.e_top_m, kin.e_bottom_m - base.e_bottom_m];
         let d: [f64; HELD_ROWS] = std::array::from_fn(|i| s[i][0] * dp[0] + s[i][1] * dp[1]);
         load.lateral_force_n += d[0];
@@ -599,7 +625,15 @@ impl<'a> Stepper<'a> {
             JacobianKind::Full
         };
         let base = self.st.load_kinematics;
-        if self.st.load_held {
+        // A cheap rebuild after a held-gap step takes the held film's rate derivatives
+        // (its iteration matrix needs no solve); a full one differences against a solve.
+        let held_rates = match (self.st.load_held, self.st.held_base, kind) {
+            (true, Some(b), JacobianKind::Cheap) => {
+                self.skirt.held_rate_derivatives(&b).map_err(Fail::Skirt)?
+            }
+            _ => None,
+        };
+        if self.st.load_held && held_rates.is_none() {
             // The stored load is a held-gap load: the linearisation needs the film's own
             // load at the base (the finite differences below are against it).
             self.st.force_evaluations += 1;
@@ -618,10 +652,13 @@ impl<'a> Stepper<'a> {
         // The damping of the base load, before any other call: the skirt model then
         // still holds the solve at `base` (the last call on the accepted trajectory), or
         // re-solves there (a history-dependent film after its commit).
-        let rates = self
-            .skirt
-            .load_rate_derivatives(&base)
-            .map_err(Fail::Skirt)?;
+        let rates = match held_rates {
+            Some(r) => r,
+            None => self
+                .skirt
+                .load_rate_derivatives(&base)
+                .map_err(Fail::Skirt)?,
+        };
         // A history-dependent film linearises about its own (steady) solve at `base`
         // (`SkirtForceModel::linearisation_load`); otherwise the accepted load.
         let base_full = match self.skirt.linearisation_load(&base).map_err(Fail::Skirt)? {
@@ -851,27 +888,57 @@ impl<'a> Stepper<'a> {
         let mut slow = false;
         let mut last_held = false;
         let mut check = None;
+        // Where later iterations take held-gap loads: the step's base and the stiffness
+        // (a held-gap step's, or this step's solve after a check that passed).
+        let mut later: Option<(SkirtKinematics, [[f64; 2]; HELD_ROWS])> = None;
+        let mut solved = None;
         for it in 0..NEWTON_MAX_ITER {
             let held = match (it, first) {
-                (0, FirstCall::Held(base)) => self.eval_held(&y_it, t_new, &base)?,
-                _ => None,
+                (0, FirstCall::Held(base)) => {
+                    let s = self.st.held_stiffness;
+                    let e = self.eval_held(&y_it, t_new, &base, &s)?;
+                    if e.is_some() {
+                        later = Some((base, s));
+                    }
+                    e
+                }
+                (0, _) => None,
+                _ => match later {
+                    Some((base, s)) => self.eval_held(&y_it, t_new, &base, &s)?,
+                    None => None,
+                },
             };
+            if held.is_none() {
+                // A solve: later iterations solve too, unless a check passes below.
+                later = None;
+            }
             last_held = held.is_some();
             let e = match held {
                 Some(e) => e,
                 None => {
                     let probe = match (it, first) {
-                        (0, FirstCall::Check(base)) => self.eval_held(&y_it, t_new, &base)?,
+                        (0, FirstCall::Check(base)) => {
+                            let s = self.st.held_stiffness;
+                            self.eval_held(&y_it, t_new, &base, &s)?
+                        }
                         _ => None,
                     };
                     let e = self.eval(&y_it, t_new)?;
+                    solved = Some(e.kin);
                     if let (Some(p), FirstCall::Check(base)) = (probe, first) {
                         let mut r = SVector::<f64, NY>::zeros();
                         for i in 0..NY {
                             r[i] = e.f[i] - p.f[i];
                         }
                         let dv = nm.solve(&r).ok_or(Fail::Singular)?;
-                        check = Some((wrms(&dv, weights), self.secant_stiffness(&base, &p, &e)));
+                        let c = (wrms(&dv, weights), self.secant_stiffness(&base, &p, &e));
+                        let run = held_run(c.0, (t_new - base.time_s) / (t_new - self.st.time_s));
+                        if c.0 <= HELD_GAP_KAPPA {
+                            // The film just solved here is the next steps' held base:
+                            // this step's later iterations take its held-gap loads.
+                            later = Some((e.kin, c.1));
+                        }
+                        check = Some((c.0, c.1, run));
                     }
                     e
                 }
@@ -916,6 +983,7 @@ impl<'a> Stepper<'a> {
             slow,
             last_held,
             check,
+            solved,
         })
     }
 
@@ -1013,6 +1081,7 @@ impl<'a> Stepper<'a> {
             slow,
             last_held,
             check,
+            solved,
         } = outcome?;
         let last = match (converged, last) {
             (true, Some(l)) => l,
@@ -1104,21 +1173,19 @@ impl<'a> Stepper<'a> {
             self.st.load_kinematics = last.kin;
             self.st.load_valid = true;
             // The held-gap policy: after a held-gap step a film solve with a check; after
-            // a solve the next step takes the held-gap load of this solve if the check
-            // just made passed.
+            // a solve the next steps (as many as `held_run` allows) take held-gap loads
+            // of this solve if the check just made passed.
             self.st.load_held = last_held;
-            if last_held {
-                self.st.reuse_left = self.st.reuse_left.saturating_sub(1);
-            } else {
-                self.st.held_base = Some(last.kin);
-                self.st.reuse_left = if check.is_some_and(|c| c.0 <= HELD_GAP_KAPPA) {
-                    HELD_GAP_RUN
-                } else {
-                    0
-                };
-                if let Some((_, s)) = check {
+            if let Some(base) = solved {
+                // A step that solved the film (its later iterations may have taken that
+                // solve's held-gap loads after a check that passed).
+                self.st.held_base = Some(base);
+                self.st.reuse_left = check.map_or(0, |c| c.2);
+                if let Some((_, s, _)) = check {
                     self.st.held_stiffness = s;
                 }
+            } else {
+                self.st.reuse_left = self.st.reuse_left.saturating_sub(1);
             }
             // Friction work, trapezoidal over the step, with the loads at the states.
             let p_new = (accepted_load(self.cfg, self.st).friction_force_n
@@ -1356,6 +1423,25 @@ mod tests {
     use super::*;
     use crate::multibody::{Multibody, SqueezeFilmSkirt};
     use crate::params::Parameters;
+
+    #[test]
+    fn held_runs_follow_the_checks_error_and_distance() {
+        // A failed check (or not a number): no run.
+        assert_eq!(held_run(0.11, 3.0), 0);
+        assert_eq!(held_run(f64::NAN, 3.0), 0);
+        // A pass gives at least two steps (the rule before longer runs).
+        assert_eq!(held_run(0.1, 1.0), HELD_GAP_RUN);
+        assert_eq!(held_run(0.1, 3.0), HELD_GAP_RUN);
+        // Three steps from the base: a third step while 3 √(κ/c) ≥ 4, c ≤ 0.05625.
+        assert_eq!(held_run(0.0563, 3.0), 2);
+        assert_eq!(held_run(0.0562, 3.0), 3);
+        // Four steps from the base (after a run of three): any pass keeps three.
+        assert_eq!(held_run(0.1, 4.0), 3);
+        // Never more than the cap, however small the error.
+        assert_eq!(held_run(0.0, 3.0), HELD_GAP_RUN_MAX);
+        assert_eq!(held_run(1e-9, 1.0), HELD_GAP_RUN_MAX);
+        assert_eq!(held_run(1e-9, f64::INFINITY), HELD_GAP_RUN);
+    }
 
     #[test]
     fn the_newton_cache_reuses_only_a_matrix_of_the_same_inputs() {

@@ -9,7 +9,7 @@
 
 use super::bodies::{NQ, NY};
 use super::forces::LinearisedSkirt;
-use super::integrator::{HELD_GAP_RUN, HELD_ROWS, MAX_HISTORY, MAX_ORDER};
+use super::integrator::{HELD_GAP_RUN_MAX, HELD_ROWS, MAX_HISTORY, MAX_ORDER};
 use crate::skirt::{SkirtKinematics, SkirtLoad};
 use nalgebra::SMatrix;
 use thiserror::Error;
@@ -301,7 +301,7 @@ impl MultibodyState {
         if !(step_next_s.is_finite() && step_next_s > 0.0) {
             return Err(StateError::Invalid("step_next_s"));
         }
-        if reuse_left > HELD_GAP_RUN {
+        if reuse_left > HELD_GAP_RUN_MAX {
             return Err(StateError::Invalid("reuse_left"));
         }
         if !held_stiffness.iter().flatten().all(|x| x.is_finite()) {
