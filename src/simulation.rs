@@ -17,7 +17,7 @@ use crate::gas::GasForce;
 use crate::geometry::bore_distortion::BoreDistortion;
 use crate::geometry::skirt_profile::SkirtProfile;
 use crate::model::SkirtTables;
-use crate::model::{Inputs, ModelError, PistonModel};
+use crate::model::{Inputs, ModelError, PistonModel, Snapshot};
 use crate::params::Parameters;
 use crate::report::Sample;
 use serde::Serialize;
@@ -148,8 +148,11 @@ pub fn run_to_periodic(
     let mut periodic = false;
     let mut change = f64::INFINITY;
     let mut current = Vec::with_capacity(n + 1);
-    let mut peak: Option<(usize, f64, PistonModel)> = None;
-    let mut previous_peak: Option<(usize, f64, PistonModel)> = None;
+    // The state at the largest |sideForce| so far in the cycle: a snapshot (a few kB),
+    // not a clone of the model with its film solver's work arrays, which every new peak
+    // would copy.
+    let mut peak: Option<(usize, f64, Snapshot)> = None;
+    let mut previous_peak: Option<(usize, f64, Snapshot)> = None;
     // Each communication point: set the inputs for the step that starts there (the
     // outputs then follow them at once: direct feedthrough of gasForce), record the
     // sample, advance. The last point of a cycle is the first of the next.
@@ -173,7 +176,7 @@ pub fn run_to_periodic(
             current.push(set_and_sample(&mut model)?);
             let side = model.outputs().side_force_n.abs();
             if peak.as_ref().is_none_or(|(_, f, _)| side > *f) {
-                peak = Some((k + 1, side, model.clone()));
+                peak = Some((k + 1, side, model.snapshot()));
             }
             progress(cycles, k + 1, n);
         }
@@ -202,11 +205,16 @@ pub fn run_to_periodic(
         wall,
         options.crank_speed_rad_s,
     );
+    let peak_side_force = previous_peak.map(|(i, _, snapshot)| {
+        let mut at_peak = model.clone();
+        at_peak.restore(&snapshot);
+        (i, at_peak)
+    });
     Ok(RunResult {
         last_cycle: last,
         summary,
         model,
-        peak_side_force: previous_peak.map(|(i, _, m)| (i, m)),
+        peak_side_force,
         cpu_seconds_per_cycle: cpu,
     })
 }
@@ -284,5 +292,60 @@ pub fn summarize_cycle(
         last_cycle_change_m: change,
         wall_seconds_per_cycle: per_cycle,
         real_time_factor: per_cycle / cycle_time,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The model handed back at the peak side force (a snapshot restored into a clone of
+    /// the final model) gives the film field, bit for bit, of the model as it was at
+    /// that sample, and its state is that sample's: for the Reynolds film and for the
+    /// mass-conserving one (whose snapshot carries the film's committed content).
+    #[test]
+    fn the_peak_models_film_field_is_the_one_at_the_peak_sample() {
+        for cavitation_model in [0.0, 1.0] {
+            let p = Parameters {
+                cavitation_model,
+                ..Parameters::default()
+            };
+            let gas = GasForce::reference(&p);
+            // A coarse step keeps the test short.
+            let options = RunOptions {
+                max_cycles: 1,
+                min_cycles: 1,
+                step_angle_rad: 2f64.to_radians(),
+                ..RunOptions::default()
+            };
+            let r = run_to_periodic(&p, &gas, &options, |_, _, _| {}).unwrap();
+            let (i, at_peak) = r.peak_side_force.as_ref().unwrap();
+            let peak = r.last_cycle[*i].outputs.side_force_n.abs();
+            let largest = r
+                .last_cycle
+                .iter()
+                .fold(0.0f64, |m, s| m.max(s.outputs.side_force_n.abs()));
+            assert_eq!(peak, largest);
+            assert!(*i > 0 && peak > 100.0, "{i} {peak}");
+            // The same run by hand, stopped at the peak sample.
+            let n = steps_per_cycle(options.step_angle_rad);
+            let dt = 4.0 * PI / n as f64 / options.crank_speed_rad_s;
+            let mut m = PistonModel::new(p.clone(), 0.0).unwrap();
+            for _ in 0..*i {
+                let g = gas.force_n(m.outputs().crank_angle_rad);
+                m.set_inputs(Inputs {
+                    crank_speed_rad_s: options.crank_speed_rad_s,
+                    gas_force_n: g,
+                })
+                .unwrap();
+                m.advance_to(m.time() + dt).unwrap();
+            }
+            assert_eq!(m.time(), at_peak.time());
+            assert_eq!(m.outputs().side_force_n.abs(), peak);
+            assert_eq!(m.multibody_state(), at_peak.multibody_state());
+            let (a, b) = (m.film_field().unwrap(), at_peak.film_field().unwrap());
+            assert!(a.iter().any(|n| n.pressure_pa > 1e5));
+            assert_eq!(a, b, "cavitationModel {cavitation_model}");
+        }
     }
 }
