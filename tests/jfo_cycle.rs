@@ -206,7 +206,7 @@ fn the_mass_conserving_film_balances_mass_on_every_step_and_over_the_cycle() {
 /// re-set both when held-gap steps became the default (`heldGapReuse`; against main at
 /// 0054d65 they moved by at most 2.9e-4, docs/validation.md); session 19 when held-gap
 /// loads also took later Newton iterations, cheap Jacobian refreshes and runs of three
-/// (against 0054d65 at most 3.4e-4 now, friction loss 3.0e-5, peak sideForce −6.2e-5).
+/// (against 0054d65 at most 4.1e-4 now, friction loss 4.1e-5, peak sideForce −6.2e-5).
 /// Against the binary built from main before the
 /// mass-conserving film was wired (0054d65) they move by at most issue 12's 0.05 % in
 /// friction power loss and peak sideForce, and by less than 0.1 % in the rest: that
@@ -230,48 +230,48 @@ fn reynolds_mode_stays_within_0_05_percent_of_main_and_is_pinned_bit_for_bit() {
         (
             "frictionPowerLossW",
             s.friction_power_loss_w,
-            "170.6291272362324",
-            "170.62912723607676",
+            "170.63105510613315",
+            "170.63105510615142",
             "170.62408713090895",
             5e-4,
         ),
         (
             "peakSideForceN",
             s.peak_side_force_n,
-            "6903.10632774447",
-            "6903.106327724146",
+            "6903.107561182342",
+            "6903.10756118471",
             "6903.534719175992",
             5e-4,
         ),
         (
             "minFilmThicknessM",
             s.min_film_thickness_m,
-            "2.499050613877488e-05",
-            "2.499050613890609e-05",
+            "2.4992105851471506e-05",
+            "2.4992105851425394e-05",
             "0.000024997571788982706",
             1e-3,
         ),
         (
             "peakLateralKineticEnergyJ",
             s.peak_lateral_kinetic_energy_j,
-            "5.11743612955019e-05",
-            "5.117436129382123e-05",
+            "5.117389420477818e-05",
+            "5.117389420589323e-05",
             "0.00005116873905910472",
             1e-3,
         ),
         (
             "peakFilmPressurePa",
             s.peak_film_pressure_pa,
-            "2190681.812801359",
-            "2190681.8126596957",
+            "2190680.9434030764",
+            "2190680.9433687297",
             "2190450.503521636",
             1e-3,
         ),
         (
             "lastCycleChangeM",
             s.last_cycle_change_m,
-            "2.7121791286478446e-05",
-            "2.712179128642271e-05",
+            "2.71236640348673e-05",
+            "2.7123664034868695e-05",
             "0.000027112533294552647",
             1e-3,
         ),

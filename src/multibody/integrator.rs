@@ -70,13 +70,14 @@
 //! take held-gap loads from this step's solve, or up to [`HELD_GAP_RUN_MAX`] = 3 while
 //! the error, grown with the square of the distance from the base, stays within κ
 //! (`held_run`: r + 1 ≤ d √(κ/c) for a check d steps from its base). Later Newton
-//! iterations of a held-gap step take held-gap loads too, and so do those of a step
-//! whose check passed, from the solve just made (its distance from its base is one
-//! Newton correction, far less than a step); other steps solve in every iteration. A
+//! iterations of a held-gap step take held-gap loads too, and so do those of a check
+//! step, from the solve just made with the secant-updated stiffness (their distance
+//! from that base is one Newton correction, far less than a step, so this holds even
+//! where the check failed); a step without a held base solves in every iteration. A
 //! cheap Jacobian refresh after a held-gap step takes the held film's rate derivatives
 //! ([`SkirtForceModel::held_rate_derivatives`]); a full one first solves the film at the
 //! stored state (its finite differences are taken against a solve). On the reference
-//! cycle this takes 620–670 film solves and about 1 600 held-gap loads (a third of a
+//! cycle this takes 565–580 film solves and about 1 650 held-gap loads (a third of a
 //! solve's cost each) instead of about 1 600 solves, and moves the figures by what
 //! twice the tolerance moves them (`tests/held_gap.rs`).
 //!
@@ -909,7 +910,7 @@ impl<'a> Stepper<'a> {
                 },
             };
             if held.is_none() {
-                // A solve: later iterations solve too, unless a check passes below.
+                // A solve: later iterations solve too, unless it is a check step's (below).
                 later = None;
             }
             last_held = held.is_some();
@@ -933,11 +934,11 @@ impl<'a> Stepper<'a> {
                         let dv = nm.solve(&r).ok_or(Fail::Singular)?;
                         let c = (wrms(&dv, weights), self.secant_stiffness(&base, &p, &e));
                         let run = held_run(c.0, (t_new - base.time_s) / (t_new - self.st.time_s));
-                        if c.0 <= HELD_GAP_KAPPA {
-                            // The film just solved here is the next steps' held base:
-                            // this step's later iterations take its held-gap loads.
-                            later = Some((e.kin, c.1));
-                        }
+                        // The film just solved here is the next held base: this step's
+                        // later iterations, one Newton correction from it, take its
+                        // held-gap loads with the updated stiffness, whatever the check
+                        // found (it measured the old base three steps away).
+                        later = Some((e.kin, c.1));
                         check = Some((c.0, c.1, run));
                     }
                     e
