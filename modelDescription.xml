@@ -2,7 +2,7 @@
 <fmiModelDescription
   fmiVersion="2.0"
   modelName="PistonLubrication"
-  guid="{7a1bd4af-34ab-d635-f0c2-da52ce519aca}"
+  guid="{f35eace1-7a2e-5376-fabf-e6a6e49bc7e5}"
   description="Piston skirt tribodynamics: average Reynolds equation (Patir-Cheng flow factors, Greenwood-Tripp contact) on the skirt coupled to a crank-rod-piston multibody model"
   version="0.1.0"
   generationTool="piston-lubrication 0.1.0 (fmu::model_description_xml)"
@@ -352,7 +352,7 @@
       <Real unit="m" displayUnit="um" min="0" max="1" start="0.01"/>
     </ScalarVariable>
     <!-- index 67 -->
-    <ScalarVariable name="heldGapReuse" valueReference="139" description="Film reuse across steps: after a film solve whose check passed, the next two integrator steps take that film re-solved for their squeeze rates and piston velocity (same gap and factor; loads carried to their positions by a secant stiffness) instead of new solves; each solve checks the reuse error against a tenth of the tolerance (docs/architecture.md, Held-gap steps). Rigid Reynolds film on a round bore only; 0 = a film solve in every step" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="heldGapReuse" valueReference="139" description="Film reuse across steps: after a film solve whose check passed, the next two or three integrator steps (three where the check leaves room) take that film re-solved for their squeeze rates and piston velocity (same gap and factor; loads carried to their positions by a secant stiffness) instead of new solves, and so do the Newton iterations after a solve; each solve checks the reuse error against a tenth of the tolerance (docs/architecture.md, Held-gap steps). Rigid Reynolds film on a round bore only; 0 = a film solve in every step" causality="parameter" variability="fixed" initial="exact">
       <Boolean start="true"/>
     </ScalarVariable>
   </ModelVariables>
