@@ -53,8 +53,9 @@ pub(super) fn dot_f<const F: bool>(a: &[f64], b: &[f64]) -> f64 {
 
 /// max |v_i| (0 for an empty slice; NaN entries are ignored, as by `f64::max`), in four
 /// interleaved lanes: the same value as one running maximum, without its chain of
-/// dependent comparisons.
-#[inline]
+/// dependent comparisons. Inlined into each caller's instance (see
+/// [`super::cpu`]); the maximum is exact, so every instance gives the same value.
+#[inline(always)]
 pub(super) fn max_abs(v: &[f64]) -> f64 {
     let mut acc = [0.0f64; 4];
     let mut quads = v.chunks_exact(4);

@@ -36,7 +36,7 @@ use std::sync::Arc;
 use super::band::{
     band_cholesky, band_residual_rows, band_solve, band_solve_pair, masked_rows, max_abs,
 };
-use super::cpu::madd;
+use super::cpu::{madd, with_avx2_twin};
 use super::mesh::{gauss_points, shape, shape_derivatives, Mesh, NO_DOF};
 use super::reynolds_sparse::SparseSystem;
 use crate::skirt::SkirtError;
@@ -775,53 +775,78 @@ pub(super) fn solve_error(what: impl std::fmt::Display) -> SkirtError {
 
 // The cavitation (active-set) rules both linear backends share.
 
-/// b = b0 + ė_t b_top + ė_b b_bottom for the squeeze rates [m/s]; returns the tolerance
-/// on the flux residual λ, 1e-11 max |b| (an error if b is not finite).
-pub(super) fn squeeze_rhs(
-    b: &mut [f64],
-    (b0, b_top, b_bottom): (&[f64], &[f64], &[f64]),
-    de_top: f64,
-    de_bottom: f64,
-) -> Result<f64, SkirtError> {
-    let n = b.len();
-    let (b0, b_top, b_bottom) = (&b0[..n], &b_top[..n], &b_bottom[..n]);
-    for i in 0..n {
-        b[i] = b0[i] + de_top * b_top[i] + de_bottom * b_bottom[i];
+with_avx2_twin! {
+    /// b = b0 + ė_t b_top + ė_b b_bottom for the squeeze rates [m/s]; returns the
+    /// tolerance on the flux residual λ, 1e-11 max |b| (an error if b is not finite).
+    /// Separate multiplies and adds in every instance (the same bits).
+    pub(super) fn squeeze_rhs / squeeze_rhs_avx2(
+        b: &mut [f64],
+        sources: (&[f64], &[f64], &[f64]),
+        de_top: f64,
+        de_bottom: f64,
+    ) -> Result<f64, SkirtError> {
+        let (b0, b_top, b_bottom) = sources;
+        let n = b.len();
+        let (b0, b_top, b_bottom) = (&b0[..n], &b_top[..n], &b_bottom[..n]);
+        for i in 0..n {
+            b[i] = b0[i] + de_top * b_top[i] + de_bottom * b_bottom[i];
+        }
+        let b_scale = max_abs(b);
+        if !b_scale.is_finite() {
+            return Err(SkirtError::NonFiniteResult);
+        }
+        Ok(1e-11 * b_scale)
     }
-    let b_scale = max_abs(b);
-    if !b_scale.is_finite() {
-        return Err(SkirtError::NonFiniteResult);
-    }
-    Ok(1e-11 * b_scale)
 }
 
-/// [`squeeze_rhs`] with b0 scaled: b = s b0 + ė_t b_top + ė_b b_bottom.
-pub(super) fn scaled_squeeze_rhs(
-    b: &mut [f64],
-    (b0, b_top, b_bottom): (&[f64], &[f64], &[f64]),
-    s: f64,
-    de_top: f64,
-    de_bottom: f64,
-) -> Result<f64, SkirtError> {
-    let n = b.len();
-    let (b0, b_top, b_bottom) = (&b0[..n], &b_top[..n], &b_bottom[..n]);
-    for i in 0..n {
-        b[i] = s * b0[i] + de_top * b_top[i] + de_bottom * b_bottom[i];
+with_avx2_twin! {
+    /// [`squeeze_rhs`] with b0 scaled: b = s b0 + ė_t b_top + ė_b b_bottom.
+    pub(super) fn scaled_squeeze_rhs / scaled_squeeze_rhs_avx2(
+        b: &mut [f64],
+        sources: (&[f64], &[f64], &[f64]),
+        s: f64,
+        de_top: f64,
+        de_bottom: f64,
+    ) -> Result<f64, SkirtError> {
+        let (b0, b_top, b_bottom) = sources;
+        let n = b.len();
+        let (b0, b_top, b_bottom) = (&b0[..n], &b_top[..n], &b_bottom[..n]);
+        for i in 0..n {
+            b[i] = s * b0[i] + de_top * b_top[i] + de_bottom * b_bottom[i];
+        }
+        let b_scale = max_abs(b);
+        if !b_scale.is_finite() {
+            return Err(SkirtError::NonFiniteResult);
+        }
+        Ok(1e-11 * b_scale)
     }
-    let b_scale = max_abs(b);
-    if !b_scale.is_finite() {
-        return Err(SkirtError::NonFiniteResult);
-    }
-    Ok(1e-11 * b_scale)
 }
 
-/// The tolerance on negative pressure, 1e-11 max |p| (an error if p is not finite).
-pub(super) fn pressure_tolerance(p: &[f64]) -> Result<f64, SkirtError> {
-    let p_scale = max_abs(p);
-    if !p_scale.is_finite() {
-        return Err(SkirtError::NonFiniteResult);
+with_avx2_twin! {
+    /// The tolerance on negative pressure, 1e-11 max |p| (an error if p is not finite).
+    pub(super) fn pressure_tolerance / pressure_tolerance_avx2(p: &[f64]) -> Result<f64, SkirtError> {
+        let p_scale = max_abs(p);
+        if !p_scale.is_finite() {
+            return Err(SkirtError::NonFiniteResult);
+        }
+        Ok(1e-11 * p_scale)
     }
-    Ok(1e-11 * p_scale)
+}
+
+with_avx2_twin! {
+    /// p = b at the free unknowns and +0 at the cavitated ones (the right-hand side of
+    /// the masked system); whether any entry is nonzero.
+    pub(super) fn masked_rhs / masked_rhs_avx2(p: &mut [f64], b: &[f64], cav: &[bool]) -> bool {
+        let n = p.len();
+        let (b, cav) = (&b[..n], &cav[..n]);
+        let mut nonzero = false;
+        for i in 0..n {
+            let v = if cav[i] { 0.0 } else { b[i] };
+            p[i] = v;
+            nonzero |= v != 0.0;
+        }
+        nonzero
+    }
 }
 
 /// The primal–dual active-set rule for one unknown: a cavitated node stays cavitated
@@ -838,6 +863,34 @@ pub(super) fn cavitated_next(
         lambda >= -lambda_tol
     } else {
         p < -p_tol
+    }
+}
+
+with_avx2_twin! {
+    /// [`cavitated_next`] of every unknown of a block into `next`, branch-free (λ is
+    /// read, and ignored, at free unknowns too: it is finite there, stale or zero);
+    /// returns the first row whose flag changes (`cav.len()`: none).
+    pub(super) fn next_cavitation_set / next_cavitation_set_avx2(
+        cav: &[bool],
+        p: &[f64],
+        lambda: &[f64],
+        next: &mut [bool],
+        p_tol: f64,
+        lambda_tol: f64,
+    ) -> usize {
+        let len = cav.len();
+        let (p, lambda, next) = (&p[..len], &lambda[..len], &mut next[..len]);
+        let mut any = false;
+        for r in 0..len {
+            let c = cav[r];
+            let n = (c & (lambda[r] >= -lambda_tol)) | (!c & (p[r] < -p_tol));
+            any |= n != c;
+            next[r] = n;
+        }
+        if !any {
+            return len;
+        }
+        cav.iter().zip(next.iter()).position(|(a, b)| a != b).unwrap_or(len)
     }
 }
 
@@ -1184,15 +1237,7 @@ impl BandSystem {
                 // The block's slices bound once (no per-row reloads and bounds checks).
                 let (cav, p) = (&self.cavitated[rows.clone()], &self.p[rows.clone()]);
                 let (lambda, next) = (&self.lambda[rows.clone()], &mut self.next[rows]);
-                let mut first = blk.len;
-                let unknowns = cav.iter().zip(p).zip(lambda).zip(next.iter_mut());
-                for (r, (((&c, &pi), &li), nx)) in unknowns.enumerate() {
-                    let n = cavitated_next(c, pi, li, p_tol, lambda_tol);
-                    *nx = n;
-                    if n != c {
-                        first = first.min(r);
-                    }
-                }
+                let first = next_cavitation_set(cav, p, lambda, next, p_tol, lambda_tol);
                 from[bi] = first;
                 changed |= first < blk.len;
             }
@@ -1255,11 +1300,7 @@ impl BandSystem {
             let cav = &self.cavitated[blk.start..blk.start + blk.len];
             let p = &mut self.p[blk.start..blk.start + blk.len];
             let b = &self.b[blk.start..blk.start + blk.len];
-            let mut nonzero = false;
-            for ((pi, &bi), &c) in p.iter_mut().zip(b).zip(cav) {
-                *pi = if c { 0.0 } else { bi };
-                nonzero |= *pi != 0.0;
-            }
+            let nonzero = masked_rhs(p, b, cav);
             // A zero right-hand side (a wholly cavitated arc) has the zero solution.
             if !nonzero {
                 continue;
@@ -1487,5 +1528,58 @@ mod gather_tests {
         pairs.extend((0..6).map(|k| (21, 50 + 3 * k)));
         pairs.extend([(22, 1), (30, 0), (35, 8)]);
         assert_eq!(check(&pairs, 5), [3, 1, 1, 1, 1, 1, 1, 1, 1, 1, 2]);
+    }
+}
+
+#[cfg(test)]
+mod set_tests {
+    use super::{cavitated_next, next_cavitation_set};
+
+    /// The branch-free set update is the per-unknown rule, row by row, and finds the
+    /// first changed row; values on both sides of each tolerance, ±0, signs of λ at
+    /// free rows that must not matter, and blocks with no change.
+    #[test]
+    fn the_set_update_is_the_per_unknown_rule_and_finds_the_first_change() {
+        let (p_tol, l_tol) = (1e-3, 2e-9);
+        let pv = [-2e-3, -1e-3, -0.5e-3, -0.0, 0.0, 1e-3, 5.0];
+        let lv = [-4e-9, -2e-9, -1e-9, -0.0, 0.0, 1e-9, -7.0];
+        let mut cases = 0;
+        for len in [1usize, 3, 8, 37] {
+            for seed in 0..40u64 {
+                let mut x = seed.wrapping_mul(0x9e3779b97f4a7c15) ^ len as u64;
+                let mut next_rand = || {
+                    x ^= x << 13;
+                    x ^= x >> 7;
+                    x ^= x << 17;
+                    x
+                };
+                let cav: Vec<bool> = (0..len).map(|_| next_rand() % 2 == 0).collect();
+                let p: Vec<f64> = (0..len).map(|_| pv[(next_rand() % 7) as usize]).collect();
+                let lam: Vec<f64> = (0..len).map(|_| lv[(next_rand() % 7) as usize]).collect();
+                let want: Vec<bool> = (0..len)
+                    .map(|r| cavitated_next(cav[r], p[r], lam[r], p_tol, l_tol))
+                    .collect();
+                let first = (0..len).find(|&r| want[r] != cav[r]).unwrap_or(len);
+                let mut next = vec![false; len];
+                // The instance this CPU runs (the AVX2 one where it has AVX2 and FMA; the
+                // baseline one is checked by the reference cycle's baseline pin).
+                let got = next_cavitation_set(&cav, &p, &lam, &mut next, p_tol, l_tol);
+                assert_eq!((got, &next), (first, &want), "len {len} seed {seed}");
+                cases += usize::from(first < len);
+            }
+        }
+        assert!(cases > 100, "{cases}");
+        // No change anywhere: the length.
+        let cav = [true, false, true];
+        let mut next = [false; 3];
+        let got = next_cavitation_set(
+            &cav,
+            &[0.0, 1.0, 0.0],
+            &[1.0, -5.0, 0.0],
+            &mut next,
+            p_tol,
+            l_tol,
+        );
+        assert_eq!((got, next), (3, cav));
     }
 }
