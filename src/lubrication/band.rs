@@ -59,13 +59,18 @@ pub(super) fn dot_f<const F: bool>(a: &[f64], b: &[f64]) -> f64 {
 pub(super) fn max_abs(v: &[f64]) -> f64 {
     let mut acc = [0.0f64; 4];
     let mut quads = v.chunks_exact(4);
+    // `if |x| > a { a = |x| }` is `a.max(|x|)` for every x (a NaN |x| leaves a as it
+    // is, as `max` does; a is never NaN), but compiles to one vector maximum instead of
+    // a maximum with NaN fix-ups.
     for q in &mut quads {
         for (a, &x) in acc.iter_mut().zip(q) {
-            *a = a.max(x.abs());
+            let m = x.abs();
+            *a = if m > *a { m } else { *a };
         }
     }
     for (a, &x) in acc.iter_mut().zip(quads.remainder()) {
-        *a = a.max(x.abs());
+        let m = x.abs();
+        *a = if m > *a { m } else { *a };
     }
     acc[0].max(acc[1]).max(acc[2].max(acc[3]))
 }
@@ -718,6 +723,32 @@ pub(super) fn band_residual_dyn<const F: bool>(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The lanes' maximum is the running `f64::max` of |v| from 0 for every length and
+    /// value, NaN (ignored), ±0 and ±∞ included.
+    #[test]
+    fn max_abs_is_the_running_maximum() {
+        let vals = [
+            0.0,
+            -0.0,
+            1.5,
+            -2.5,
+            f64::NAN,
+            f64::INFINITY,
+            -1e-300,
+            7.0,
+            -7.25,
+        ];
+        for len in 0..=11 {
+            for shift in 0..vals.len() {
+                let v: Vec<f64> = (0..len)
+                    .map(|i| vals[(i * 5 + shift) % vals.len()])
+                    .collect();
+                let want = v.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+                assert_eq!(max_abs(&v).to_bits(), want.to_bits(), "{v:?}");
+            }
+        }
+    }
 
     /// The kernels compiled for the baseline ISA, fused when `F`: width-specialised
     /// (`fixed`; with `F` false the baseline instances themselves) or at the run-time
