@@ -775,32 +775,22 @@ pub(super) fn solve_error(what: impl std::fmt::Display) -> SkirtError {
 
 // The cavitation (active-set) rules both linear backends share.
 
-with_avx2_twin! {
-    /// b = b0 + ė_t b_top + ė_b b_bottom for the squeeze rates [m/s]; returns the
-    /// tolerance on the flux residual λ, 1e-11 max |b| (an error if b is not finite).
-    /// Separate multiplies and adds in every instance (the same bits).
-    pub(super) fn squeeze_rhs / squeeze_rhs_avx2(
-        b: &mut [f64],
-        sources: (&[f64], &[f64], &[f64]),
-        de_top: f64,
-        de_bottom: f64,
-    ) -> Result<f64, SkirtError> {
-        let (b0, b_top, b_bottom) = sources;
-        let n = b.len();
-        let (b0, b_top, b_bottom) = (&b0[..n], &b_top[..n], &b_bottom[..n]);
-        for i in 0..n {
-            b[i] = b0[i] + de_top * b_top[i] + de_bottom * b_bottom[i];
-        }
-        let b_scale = max_abs(b);
-        if !b_scale.is_finite() {
-            return Err(SkirtError::NonFiniteResult);
-        }
-        Ok(1e-11 * b_scale)
-    }
+/// b = b0 + ė_t b_top + ė_b b_bottom for the squeeze rates [m/s]; returns the tolerance
+/// on the flux residual λ, 1e-11 max |b| (an error if b is not finite). It is
+/// [`scaled_squeeze_rhs`] with s = 1 (1 · b0 is b0 exactly, so the same bits).
+#[inline]
+pub(super) fn squeeze_rhs(
+    b: &mut [f64],
+    sources: (&[f64], &[f64], &[f64]),
+    de_top: f64,
+    de_bottom: f64,
+) -> Result<f64, SkirtError> {
+    scaled_squeeze_rhs(b, sources, 1.0, de_top, de_bottom)
 }
 
 with_avx2_twin! {
-    /// [`squeeze_rhs`] with b0 scaled: b = s b0 + ė_t b_top + ė_b b_bottom.
+    /// [`squeeze_rhs`] with b0 scaled: b = s b0 + ė_t b_top + ė_b b_bottom (separate
+    /// multiplies and adds in every instance, so the same bits).
     pub(super) fn scaled_squeeze_rhs / scaled_squeeze_rhs_avx2(
         b: &mut [f64],
         sources: (&[f64], &[f64], &[f64]),

@@ -889,8 +889,8 @@ impl<'a> Stepper<'a> {
         let mut slow = false;
         let mut last_held = false;
         let mut check = None;
-        // Where later iterations take held-gap loads: the step's base and the stiffness
-        // (a held-gap step's, or this step's solve after a check that passed).
+        // Where later iterations take held-gap loads: the base and the stiffness (a
+        // held-gap step's own, or a check step's solve with the check's secant).
         let mut later: Option<(SkirtKinematics, [[f64; 2]; HELD_ROWS])> = None;
         let mut solved = None;
         for it in 0..NEWTON_MAX_ITER {
@@ -1178,8 +1178,8 @@ impl<'a> Stepper<'a> {
             // of this solve if the check just made passed.
             self.st.load_held = last_held;
             if let Some(base) = solved {
-                // A step that solved the film (its later iterations may have taken that
-                // solve's held-gap loads after a check that passed).
+                // A step that solved the film (a check step's later iterations took that
+                // solve's held-gap loads): it is the new base.
                 self.st.held_base = Some(base);
                 self.st.reuse_left = check.map_or(0, |c| c.2);
                 if let Some((_, s, _)) = check {
