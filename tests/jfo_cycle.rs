@@ -206,7 +206,9 @@ fn the_mass_conserving_film_balances_mass_on_every_step_and_over_the_cycle() {
 /// re-set both when held-gap steps became the default (`heldGapReuse`; against main at
 /// 0054d65 they moved by at most 2.9e-4, docs/validation.md); session 19 when held-gap
 /// loads also took later Newton iterations, cheap Jacobian refreshes and runs of three
-/// (against 0054d65 at most 4.1e-4 now, friction loss 4.1e-5, peak sideForce −6.2e-5).
+/// (against 0054d65 at most 4.1e-4 now, friction loss 4.1e-5, peak sideForce −6.2e-5);
+/// session 20 by round-off only (at most 9.3e-11 relative: the film's loads from nodal
+/// weights, the Greenwood–Tripp table's shared quadrature).
 /// Against the binary built from main before the
 /// mass-conserving film was wired (0054d65) they move by at most issue 12's 0.05 % in
 /// friction power loss and peak sideForce, and by less than 0.1 % in the rest: that
@@ -225,53 +227,53 @@ fn reynolds_mode_stays_within_0_05_percent_of_main_and_is_pinned_bit_for_bit() {
     let s = &r.summary;
     let fused = piston_lubrication::lubrication::fused_kernels();
     // (name, value, pin of the baseline kernels, pin with fused multiply-adds (both
-    // session 19), main at 0054d65, relative bound against main)
+    // session 20), main at 0054d65, relative bound against main)
     for (name, got, pin, pin_fused, main, bound) in [
         (
             "frictionPowerLossW",
             s.friction_power_loss_w,
-            "170.63105510613315",
-            "170.63105510615142",
+            "170.6310551061454",
+            "170.63105510614838",
             "170.62408713090895",
             5e-4,
         ),
         (
             "peakSideForceN",
             s.peak_side_force_n,
-            "6903.107561182342",
-            "6903.10756118471",
+            "6903.107561216622",
+            "6903.107561161844",
             "6903.534719175992",
             5e-4,
         ),
         (
             "minFilmThicknessM",
             s.min_film_thickness_m,
-            "2.4992105851471506e-05",
-            "2.4992105851425394e-05",
+            "2.4992105851286328e-05",
+            "2.499210585141104e-05",
             "0.000024997571788982706",
             1e-3,
         ),
         (
             "peakLateralKineticEnergyJ",
             s.peak_lateral_kinetic_energy_j,
-            "5.117389420477818e-05",
-            "5.117389420589323e-05",
+            "5.117389420460476e-05",
+            "5.117389420461963e-05",
             "0.00005116873905910472",
             1e-3,
         ),
         (
             "peakFilmPressurePa",
             s.peak_film_pressure_pa,
-            "2190680.9434030764",
-            "2190680.9433687297",
+            "2190680.943606837",
+            "2190680.943310518",
             "2190450.503521636",
             1e-3,
         ),
         (
             "lastCycleChangeM",
             s.last_cycle_change_m,
-            "2.71236640348673e-05",
-            "2.7123664034868695e-05",
+            "2.7123664034767735e-05",
+            "2.7123664034799082e-05",
             "0.000027112533294552647",
             1e-3,
         ),

@@ -50,6 +50,31 @@ pub fn gaussian_moment(n: f64, lambda: f64) -> f64 {
 }
 
 /// Tabulated F_{5/2}(λ) with smooth interpolation; cheap to clone (shared table).
+/// [F_{5/2}(λ), F_{3/2}(λ)] by [`gaussian_moment`]'s quadrature, sharing its nodes and
+/// their exp(−s²/2): 2 v^6 and 2 v^4 by multiplication instead of two `powf`s (the
+/// table's set-up was most of a film solver's construction, session 20).
+pub fn gaussian_moments_52_32(lambda: f64) -> [f64; 2] {
+    let v_max = ((-lambda).max(0.0) + 14.0).sqrt();
+    let panels = 48;
+    let width = v_max / panels as f64;
+    let (mut s52, mut s32) = (0.0, 0.0);
+    for k in 0..panels {
+        let mid = (k as f64 + 0.5) * width;
+        for (x, w) in GL8_X.iter().zip(GL8_W.iter()) {
+            for v in [mid - 0.5 * width * x, mid + 0.5 * width * x] {
+                let v2 = v * v;
+                let s = v2 + lambda;
+                let e = w * 2.0 * (-0.5 * s * s).exp();
+                let v4 = v2 * v2;
+                s32 += e * v4;
+                s52 += e * (v4 * v2);
+            }
+        }
+    }
+    let scale = 0.5 * width / (2.0 * std::f64::consts::PI).sqrt();
+    [s52 * scale, s32 * scale]
+}
+
 #[derive(Debug, Clone)]
 pub struct GreenwoodTripp {
     /// ln F_{5/2} at the table points.
@@ -68,8 +93,7 @@ impl GreenwoodTripp {
         let mut slope = Vec::with_capacity(n);
         for i in 0..n {
             let lambda = LAMBDA_MIN + i as f64 * STEP;
-            let f52 = gaussian_moment(2.5, lambda);
-            let f32 = gaussian_moment(1.5, lambda);
+            let [f52, f32] = gaussian_moments_52_32(lambda);
             ln_f.push(f52.ln());
             slope.push(-2.5 * f32 / f52);
         }
@@ -128,6 +152,21 @@ impl GreenwoodTripp {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_shared_quadrature_is_the_one_moment_at_a_time() {
+        for i in 0..=68 {
+            let lambda = -10.0 + 0.25 * i as f64;
+            let [f52, f32] = gaussian_moments_52_32(lambda);
+            for (got, n) in [(f52, 2.5), (f32, 1.5)] {
+                let one = gaussian_moment(n, lambda);
+                assert!(
+                    (got - one).abs() <= 1e-14 * one,
+                    "F{n}({lambda}): {got} vs {one}"
+                );
+            }
+        }
+    }
 
     #[test]
     fn f52_matches_tabulated_values_within_half_percent() {

@@ -129,6 +129,234 @@ with_avx2_twin! {
 /// ∂p/∂y' at g is ((∂N_0/∂y' p_0 + ∂N_1/∂y' p_1) + ∂N_2/∂y' p_2) + ∂N_3/∂y' p_3, its
 /// additions fused when `F`. `shear_weight` and `friction_lever_m` hold 4 values per
 /// element of `view` (the first elements).
+/// The film's loads per unit nodal pressure at one gap, for the rigid Reynolds film's
+/// solves and held-gap loads: the pressure moment about the pin plus the Poiseuille
+/// shear's moment [N·m/Pa = m³], and the Poiseuille shear's friction [N/Pa = m²], each a
+/// vector over the unknowns (the lateral force's is [`PressureWeights::lateral_m2`]).
+/// The Poiseuille friction φfp (h/2) ∂p/∂y′ dA is linear in the nodal pressures, so
+/// [`pressure_loads`]'s Gauss-point sums are these vectors' dot products with p: one
+/// element pass per gap ([`fill_nodal_load_weights`]) instead of one per pressure field,
+/// and a load is then three dot products ([`nodal_loads`]).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct NodalLoadWeights {
+    /// Moment about the pin per unit nodal pressure [m³].
+    pub moment_m3: Vec<f64>,
+    /// Poiseuille friction along +y per unit nodal pressure [m²].
+    pub friction_m2: Vec<f64>,
+}
+
+/// Fills `out` for the Gauss-point Poiseuille weights `shear_weight` (φfp (h/2) dA
+/// [m³]) and friction levers [m] of one gap: for each element and node a,
+/// Σ_q w_q ∂N_a/∂y(q) into the friction and Σ_q lever_q w_q ∂N_a/∂y(q) into the
+/// moment, on top of the pressure's geometric moment weights. No allocation once `out`
+/// has the unknowns' length.
+pub fn fill_nodal_load_weights(
+    system: &ReynoldsSystem,
+    weights: &PressureWeights,
+    shear_weight: &[f64],
+    friction_lever_m: &[f64],
+    out: &mut NodalLoadWeights,
+) {
+    #[cfg(target_arch = "x86_64")]
+    if super::cpu::avx2_fma() {
+        // SAFETY: the CPU has AVX2 and FMA (checked just above).
+        unsafe { fill_nodal_weights_avx2(system, weights, shear_weight, friction_lever_m, out) };
+        return;
+    }
+    fill_nodal_weights::<false>(system, weights, shear_weight, friction_lever_m, out);
+}
+
+/// [`fill_nodal_load_weights`] in scalar arithmetic, fused or not (`F`): per node
+/// w_0 d_0 + w_1 d_1 + w_2 d_2 + w_3 d_3 left to right, as the AVX2 instance's lanes.
+#[inline(always)]
+fn fill_nodal_weights<const F: bool>(
+    system: &ReynoldsSystem,
+    weights: &PressureWeights,
+    shear_weight: &[f64],
+    friction_lever_m: &[f64],
+    out: &mut NodalLoadWeights,
+) {
+    let n = weights.moment_m3.len();
+    out.friction_m2.clear();
+    out.friction_m2.resize(n, 0.0);
+    out.moment_m3.clear();
+    out.moment_m3.extend_from_slice(&weights.moment_m3);
+    let (friction, moment) = (&mut out.friction_m2[..n], &mut out.moment_m3[..n]);
+    let view = system.elements();
+    let n_el = (shear_weight.len() / 4).min(view.dofs.len());
+    let points = shear_weight[..4 * n_el]
+        .chunks_exact(4)
+        .zip(friction_lever_m[..4 * n_el].chunks_exact(4));
+    for ((dofs, &patch), (sw, lever)) in view.dofs.iter().zip(view.patch).zip(points) {
+        let d = &view.tables[patch as usize].dn_dy;
+        let ls: [f64; 4] = std::array::from_fn(|q| lever[q] * sw[q]);
+        for a in 0..4 {
+            let f = madd::<F>(
+                sw[3],
+                d[3][a],
+                madd::<F>(sw[2], d[2][a], madd::<F>(sw[1], d[1][a], sw[0] * d[0][a])),
+            );
+            let m = madd::<F>(
+                ls[3],
+                d[3][a],
+                madd::<F>(ls[2], d[2][a], madd::<F>(ls[1], d[1][a], ls[0] * d[0][a])),
+            );
+            let i = dofs[a] as usize;
+            if i < n {
+                friction[i] += f;
+                moment[i] += m;
+            }
+        }
+    }
+}
+
+/// [`fill_nodal_weights`] fused, the element's four nodes in the lanes of one vector
+/// (the same operations in the same order, so the same bits as `F` = true).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn fill_nodal_weights_avx2(
+    system: &ReynoldsSystem,
+    weights: &PressureWeights,
+    shear_weight: &[f64],
+    friction_lever_m: &[f64],
+    out: &mut NodalLoadWeights,
+) {
+    use std::arch::x86_64::*;
+    let n = weights.moment_m3.len();
+    out.friction_m2.clear();
+    out.friction_m2.resize(n, 0.0);
+    out.moment_m3.clear();
+    out.moment_m3.extend_from_slice(&weights.moment_m3);
+    let (friction, moment) = (&mut out.friction_m2[..n], &mut out.moment_m3[..n]);
+    let view = system.elements();
+    let n_el = (shear_weight.len() / 4).min(view.dofs.len());
+    let points = shear_weight[..4 * n_el]
+        .chunks_exact(4)
+        .zip(friction_lever_m[..4 * n_el].chunks_exact(4));
+    let mut last_patch = u32::MAX;
+    let mut dn = [_mm256_setzero_pd(); 4];
+    let (mut f, mut m) = ([0.0f64; 4], [0.0f64; 4]);
+    for ((dofs, &patch), (sw, lever)) in view.dofs.iter().zip(view.patch).zip(points) {
+        if patch != last_patch {
+            // Row q of ∂N/∂y: the element's nodes in the lanes.
+            let d = &view.tables[patch as usize].dn_dy;
+            dn = std::array::from_fn(|q| unsafe { _mm256_loadu_pd(d[q].as_ptr()) });
+            last_patch = patch;
+        }
+        let w = |q: usize| _mm256_set1_pd(sw[q]);
+        let l = |q: usize| _mm256_set1_pd(lever[q] * sw[q]);
+        let vf = _mm256_fmadd_pd(
+            w(3),
+            dn[3],
+            _mm256_fmadd_pd(
+                w(2),
+                dn[2],
+                _mm256_fmadd_pd(w(1), dn[1], _mm256_mul_pd(w(0), dn[0])),
+            ),
+        );
+        let vm = _mm256_fmadd_pd(
+            l(3),
+            dn[3],
+            _mm256_fmadd_pd(
+                l(2),
+                dn[2],
+                _mm256_fmadd_pd(l(1), dn[1], _mm256_mul_pd(l(0), dn[0])),
+            ),
+        );
+        unsafe {
+            _mm256_storeu_pd(f.as_mut_ptr(), vf);
+            _mm256_storeu_pd(m.as_mut_ptr(), vm);
+        }
+        for a in 0..4 {
+            let i = dofs[a] as usize;
+            if i < n {
+                friction[i] += f[a];
+                moment[i] += m[a];
+            }
+        }
+    }
+}
+
+/// [`pressure_loads`] from the nodal weights of the gap the fields were solved at
+/// (`lateral_m2` = [`PressureWeights::lateral_m2`]): three dot products per field, in
+/// one pass over it.
+pub fn nodal_loads<const N: usize>(
+    lateral_m2: &[f64],
+    w: &NodalLoadWeights,
+    fields: [&[f64]; N],
+) -> [PressureLoad; N] {
+    let a = [lateral_m2, &w.moment_m3[..], &w.friction_m2[..]];
+    fields.map(|p| {
+        #[cfg(target_arch = "x86_64")]
+        let [lateral_n, moment_nm, friction_n] = if super::cpu::avx2_fma() {
+            // SAFETY: the CPU has AVX2 and FMA (checked just above).
+            unsafe { dot3_avx2(a, p) }
+        } else {
+            dot3_f::<false>(a, p)
+        };
+        #[cfg(not(target_arch = "x86_64"))]
+        let [lateral_n, moment_nm, friction_n] = dot3_f::<false>(a, p);
+        PressureLoad {
+            lateral_n,
+            moment_nm,
+            friction_n,
+        }
+    })
+}
+
+/// [`dot3_f`] fused, each dot's four lanes in one vector (the same bits as `F` = true).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn dot3_avx2(a: [&[f64]; 3], b: &[f64]) -> [f64; 3] {
+    use std::arch::x86_64::*;
+    let n = b.len();
+    let a = a.map(|v| &v[..n]);
+    let mut acc = [_mm256_setzero_pd(); 3];
+    let mut k = 0;
+    while k + 4 <= n {
+        let bv = unsafe { _mm256_loadu_pd(b[k..k + 4].as_ptr()) };
+        for (acc, a) in acc.iter_mut().zip(a) {
+            let av = unsafe { _mm256_loadu_pd(a[k..k + 4].as_ptr()) };
+            *acc = _mm256_fmadd_pd(av, bv, *acc);
+        }
+        k += 4;
+    }
+    let mut lanes = [[0.0f64; 4]; 3];
+    for (l, v) in lanes.iter_mut().zip(acc) {
+        unsafe { _mm256_storeu_pd(l.as_mut_ptr(), v) };
+    }
+    for j in 0..n - k {
+        for (l, a) in lanes.iter_mut().zip(a) {
+            l[j] = a[k + j].mul_add(b[k + j], l[j]);
+        }
+    }
+    lanes.map(|l| (l[0] + l[1]) + (l[2] + l[3]))
+}
+
+/// Three [`dot_f`]s of `a[i]` with `b` in one pass over b: the same lanes and order, so
+/// the same three values.
+#[inline(always)]
+fn dot3_f<const F: bool>(a: [&[f64]; 3], b: &[f64]) -> [f64; 3] {
+    let n = b.len();
+    let a = a.map(|v| &v[..n]);
+    let mut acc = [[0.0f64; 4]; 3];
+    let mut k = 0;
+    while k + 4 <= n {
+        for (acc, a) in acc.iter_mut().zip(a) {
+            for j in 0..4 {
+                acc[j] = madd::<F>(a[k + j], b[k + j], acc[j]);
+            }
+        }
+        k += 4;
+    }
+    for j in 0..n - k {
+        for (acc, a) in acc.iter_mut().zip(a) {
+            acc[j] = madd::<F>(a[k + j], b[k + j], acc[j]);
+        }
+    }
+    acc.map(|acc| (acc[0] + acc[1]) + (acc[2] + acc[3]))
+}
+
 #[inline(always)]
 fn shear_sums<const F: bool, const N: usize>(
     view: &ElementView<'_>,
@@ -223,6 +451,105 @@ mod tests {
     /// The AVX2 lanes against the scalar sums with fused multiply-adds, bit for bit, on
     /// a skirt mesh with edge nodes, zero and signed-zero pressures and one and two
     /// fields.
+    /// A test field: a wave with +0 and −0 entries (cavitated unknowns).
+    fn wave(k: f64, scale: f64, n: usize) -> Vec<f64> {
+        (0..n)
+            .map(|i| match i % 7 {
+                0 => 0.0,
+                1 => -0.0,
+                _ => scale * (k * i as f64).sin(),
+            })
+            .collect()
+    }
+
+    #[test]
+    fn nodal_loads_are_the_gauss_point_sums() {
+        let mesh = Mesh::skirt(0.0415, 0.055, 0.6, 7, 9);
+        let system = ReynoldsSystem::new(&mesh, 1.0, 1.0).expect("mesh");
+        let weights = PressureWeights::new(&mesh, &system, 0.0415, 0.02);
+        let n = system.dof_count();
+        let ng = 4 * system.elements().dofs.len();
+        let sw: Vec<f64> = (0..ng)
+            .map(|i| 1e-9 * (1.0 + (0.7 * i as f64).cos()))
+            .collect();
+        let lever: Vec<f64> = (0..ng).map(|i| 0.04 * (0.21 * i as f64).cos()).collect();
+        let (p1, p2) = (wave(0.37, 1e6, n), wave(1.13, 3e5, n));
+        let mut nodal = NodalLoadWeights::default();
+        fill_nodal_load_weights(&system, &weights, &sw, &lever, &mut nodal);
+        let old = pressure_loads(&system, &weights, &sw, &lever, [&p1[..], &p2[..]]);
+        let new = nodal_loads(&weights.lateral_m2, &nodal, [&p1[..], &p2[..]]);
+        // The scale of each sum: the sum of its terms' magnitudes over the Gauss points.
+        let view = system.elements();
+        let scale = |p: &[f64], with_lever: bool| {
+            let mut s = 0.0;
+            for (e, (dofs, &patch)) in view.dofs.iter().zip(view.patch).enumerate() {
+                let d = &view.tables[patch as usize].dn_dy;
+                for q in 0..4 {
+                    let l = if with_lever {
+                        lever[4 * e + q].abs()
+                    } else {
+                        1.0
+                    };
+                    for a in 0..4 {
+                        let pa = p.get(dofs[a] as usize).map_or(0.0, |v| v.abs());
+                        s += l * sw[4 * e + q].abs() * d[q][a].abs() * pa;
+                    }
+                }
+            }
+            s
+        };
+        for ((o, v), p) in old.iter().zip(&new).zip([&p1, &p2]) {
+            assert_eq!(o.lateral_n.to_bits(), v.lateral_n.to_bits());
+            let geometric: f64 = weights
+                .moment_m3
+                .iter()
+                .zip(p.iter())
+                .map(|(w, x)| (w * x).abs())
+                .sum();
+            for (a, b, s) in [
+                (o.moment_nm, v.moment_nm, scale(p, true) + geometric),
+                (o.friction_n, v.friction_n, scale(p, false)),
+            ] {
+                assert!(s > 0.0 && a != 0.0);
+                assert!((a - b).abs() <= 1e-14 * s, "{a} vs {b} (scale {s})");
+            }
+        }
+        // A weight that is not linear would not pass: twice the field, twice the load.
+        let p3: Vec<f64> = p1.iter().map(|v| 2.0 * v).collect();
+        let [a, b] = nodal_loads(&weights.lateral_m2, &nodal, [&p1[..], &p3[..]]);
+        assert_eq!((2.0 * a.friction_n).to_bits(), b.friction_n.to_bits());
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+        {
+            // The AVX2 instances against the fused scalar arithmetic, bit for bit.
+            let mut scalar = NodalLoadWeights::default();
+            fill_nodal_weights::<true>(&system, &weights, &sw, &lever, &mut scalar);
+            assert_eq!(scalar, nodal);
+            let a = [
+                &weights.lateral_m2[..],
+                &nodal.moment_m3,
+                &nodal.friction_m2,
+            ];
+            for p in [&p1, &p2] {
+                let lanes = unsafe { dot3_avx2(a, p) };
+                assert_eq!(
+                    dot3_f::<true>(a, p).map(f64::to_bits),
+                    lanes.map(f64::to_bits)
+                );
+            }
+        }
+        // The baseline arithmetic: each of dot3's values is dot_f's.
+        let a = [
+            &weights.lateral_m2[..],
+            &nodal.moment_m3,
+            &nodal.friction_m2,
+        ];
+        let three = dot3_f::<false>(a, &p1);
+        for (v, w) in three.iter().zip(a) {
+            assert_eq!(v.to_bits(), dot_f::<false>(w, &p1).to_bits());
+        }
+    }
+
     #[test]
     fn shear_sums_lanes_match_the_scalar_sums() {
         #[cfg(target_arch = "x86_64")]

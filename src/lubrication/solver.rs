@@ -36,7 +36,10 @@ use super::ehd::{
 };
 use super::film::{SkirtGeometry, FILM_FLOOR_RATIO};
 use super::flow_factors::{FlowFactorTable, FAR_RANGE_START};
-use super::forces::{pressure_loads, PressureWeights};
+use super::forces::{
+    fill_nodal_load_weights, nodal_loads, pressure_loads, NodalLoadWeights, PressureLoad,
+    PressureWeights,
+};
 use super::jfo_film::{FilmInputs, JfoBalance, JfoFilm, JfoWarmStart};
 use super::mesh::{Mesh, NO_DOF};
 use super::reynolds::{solve_error, GaussInputs, LinearBackend, ReynoldsSystem, SolveStats};
@@ -360,6 +363,11 @@ pub struct FilmSolver {
     /// Σ lever × Couette shear and Σ lever × asperity force of the Gauss pass at
     /// `held_at` [N·m], once a held-gap load has needed them.
     held_moments: Option<(f64, f64)>,
+    /// The rigid Reynolds film's loads per unit nodal pressure at the gap of the last
+    /// Gauss pass (its Poiseuille weights), once a load has needed them; `nodal_valid`
+    /// is cleared by every Gauss pass.
+    nodal: NodalLoadWeights,
+    nodal_valid: bool,
 }
 
 impl FilmSolver {
@@ -556,6 +564,8 @@ impl FilmSolver {
                 cavitated: 0,
             },
             contact_load: vec![0.0; ng],
+            nodal: NodalLoadWeights::default(),
+            nodal_valid: false,
             factor_valid: false,
             held_at: None,
             held_free: PressureFreeLoad::default(),
@@ -1081,6 +1091,8 @@ impl FilmSolver {
         k: &SkirtKinematics,
         deflection: Option<(&[f64], &[f64])>,
     ) -> PressureFreeLoad {
+        // The Poiseuille weights change below.
+        self.nodal_valid = false;
         let g = &*self.gauss;
         let c = self.geometry.clearance_m;
         let l = self.geometry.length_m;
@@ -1482,15 +1494,18 @@ impl FilmSolver {
             free_load
         };
         let stats = self.last_stats;
-
-        let g = &*self.gauss;
-        let [film] = pressure_loads(
-            &self.system,
-            &self.weights,
-            &self.poiseuille_weight,
-            &g.friction_lever_m,
-            [self.system.pressure()],
-        );
+        let [film] = if self.ehd.is_some() {
+            let g = &*self.gauss;
+            pressure_loads(
+                &self.system,
+                &self.weights,
+                &self.poiseuille_weight,
+                &g.friction_lever_m,
+                [self.system.pressure()],
+            )
+        } else {
+            self.rigid_pressure_loads(|s| [s.pressure()])
+        };
         let max_p = self.system.pressure().iter().fold(0.0f64, |m, &v| m.max(v));
         let free = self.system.dof_count();
         let load = SkirtLoad {
@@ -1560,14 +1575,8 @@ impl FilmSolver {
         };
         self.held_at = Some(*base);
         self.last_stats = stats;
+        let [film] = self.rigid_pressure_loads(|s| [s.pressure()]);
         let g = &*self.gauss;
-        let [film] = pressure_loads(
-            &self.system,
-            &self.weights,
-            &self.poiseuille_weight,
-            &g.friction_lever_m,
-            [self.system.pressure()],
-        );
         // The pressure-free parts at the new velocity: the Couette shear scales with u,
         // the asperity friction with the sliding sign's smooth ratio; the contact force
         // is the gap's. The moment's shear and asperity-friction parts change with them.
@@ -1621,6 +1630,26 @@ impl FilmSolver {
         }
     }
 
+    /// The rigid film's pressure loads of the Reynolds system's `fields` (solved at the
+    /// gap of the last Gauss pass): [`nodal_loads`] with the nodal weights of that gap,
+    /// filled first if this pass has not filled them.
+    fn rigid_pressure_loads<const N: usize>(
+        &mut self,
+        fields: impl for<'a> Fn(&'a ReynoldsSystem) -> [&'a [f64]; N],
+    ) -> [PressureLoad; N] {
+        if !self.nodal_valid {
+            fill_nodal_load_weights(
+                &self.system,
+                &self.weights,
+                &self.poiseuille_weight,
+                &self.gauss.friction_lever_m,
+                &mut self.nodal,
+            );
+            self.nodal_valid = true;
+        }
+        nodal_loads(&self.weights.lateral_m2, &self.nodal, fields(&self.system))
+    }
+
     /// Whether this model offers held-gap loads (a rigid skirt, the Reynolds film, a
     /// round bore, the banded backend).
     fn offers_held_gap(&self) -> bool {
@@ -1666,17 +1695,21 @@ impl FilmSolver {
     /// like the pressure (bit for bit what a full `skirt_load` there gives).
     fn rates_of_last_solve(&mut self) -> Result<[[f64; 2]; 3], SkirtError> {
         self.system.solve_rate_derivatives()?;
-        let g = &*self.gauss;
-        let [jt, jb] = pressure_loads(
-            &self.system,
-            &self.weights,
-            &self.poiseuille_weight,
-            &g.friction_lever_m,
-            [
-                self.system.pressure_d_top(),
-                self.system.pressure_d_bottom(),
-            ],
-        );
+        fn fields(s: &ReynoldsSystem) -> [&[f64]; 2] {
+            [s.pressure_d_top(), s.pressure_d_bottom()]
+        }
+        let [jt, jb] = if self.ehd.is_some() {
+            let g = &*self.gauss;
+            pressure_loads(
+                &self.system,
+                &self.weights,
+                &self.poiseuille_weight,
+                &g.friction_lever_m,
+                fields(&self.system),
+            )
+        } else {
+            self.rigid_pressure_loads(fields)
+        };
         let mut rates = [
             [jt.lateral_n, jb.lateral_n],
             [jt.moment_nm, jb.moment_nm],
