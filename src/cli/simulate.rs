@@ -53,12 +53,11 @@ pub fn run(args: &SimulateArgs) -> Result<(), String> {
     .map_err(|e| e.to_string())?;
     bar.finish_and_clear();
     let csv = args.out.join("cycle.csv");
-    write_cycle_csv(&csv, &result.last_cycle).map_err(|e| format!("{}: {e}", csv.display()))?;
     let summary_path = args.out.join("summary.json");
     let json = serde_json::to_string_pretty(&result.summary).map_err(|e| e.to_string())?;
-    std::fs::write(&summary_path, json + "\n")
-        .map_err(|e| format!("{}: {e}", summary_path.display()))?;
-    let mut plots = plot_cycle(&args.out, &result.last_cycle).map_err(|e| e.to_string())?;
+    // The film field at the peak side force, and the maps to draw from it.
+    let mut maps = Vec::new();
+    let mut peak_nodes = None;
     if let Some((i, model)) = &result.peak_side_force {
         let nodes = model.film_field().map_err(|e| e.to_string())?;
         let sample = &result.last_cycle[*i];
@@ -68,12 +67,9 @@ pub fn run(args: &SimulateArgs) -> Result<(), String> {
             "at peak side force ({:.0} N) at {:.1} deg",
             sample.outputs.side_force_n, angle
         );
-        let path = args.out.join("pressure_map.png");
-        write_pressure_map(&path, &format!("Film pressure {at}"), &nodes)
-            .map_err(|e| e.to_string())?;
-        plots.push(path);
-        let mut maps = vec![(
-            NodeField::FilmThickness,
+        maps.push((None, "pressure_map.png", format!("Film pressure {at}")));
+        maps.push((
+            Some(NodeField::FilmThickness),
             "film_thickness_map.png",
             format!(
                 "Film thickness{} {at}",
@@ -83,27 +79,56 @@ pub fn run(args: &SimulateArgs) -> Result<(), String> {
                     ""
                 }
             ),
-        )];
+        ));
         if params.uses_jfo() {
             maps.push((
-                NodeField::FilmFraction,
+                Some(NodeField::FilmFraction),
                 "film_fraction_map.png",
                 format!("Film fraction of the mass-conserving film {at}"),
             ));
         }
         if params.is_elastic() {
             maps.push((
-                NodeField::Deflection,
+                Some(NodeField::Deflection),
                 "deflection_map.png",
                 format!("Elastic skirt deflection (h - h_rigid) {at}"),
             ));
         }
-        for (field, name, title) in maps {
-            let path = args.out.join(name);
-            write_node_map(&path, &title, &nodes, field, None).map_err(|e| e.to_string())?;
-            plots.push(path);
-        }
+        peak_nodes = Some(nodes);
     }
+    // The table on a thread of its own while this one draws: the plots all draw text,
+    // and plotters 0.3.7 loads the system font once per thread (fontconfig, about 10 ms
+    // here), so they stay on one thread. Each job writes its own file: the same bytes as
+    // one after the other.
+    let (plots, table) = std::thread::scope(|scope| {
+        let table = scope.spawn(|| -> Result<(), String> {
+            write_cycle_csv(&csv, &result.last_cycle)
+                .map_err(|e| format!("{}: {e}", csv.display()))?;
+            std::fs::write(&summary_path, json + "\n")
+                .map_err(|e| format!("{}: {e}", summary_path.display()))
+        });
+        let plots = (|| -> Result<Vec<PathBuf>, String> {
+            let mut plots = plot_cycle(&args.out, &result.last_cycle).map_err(|e| e.to_string())?;
+            if let Some(nodes) = &peak_nodes {
+                for (field, name, title) in &maps {
+                    let path = args.out.join(name);
+                    match field {
+                        None => write_pressure_map(&path, title, nodes),
+                        Some(f) => write_node_map(&path, title, nodes, *f, None),
+                    }
+                    .map_err(|e| e.to_string())?;
+                    plots.push(path);
+                }
+            }
+            Ok(plots)
+        })();
+        let table = table
+            .join()
+            .unwrap_or_else(|_| Err("writing cycle.csv failed".to_string()));
+        (plots, table)
+    });
+    table?;
+    let plots = plots?;
     let s = &result.summary;
     println!(
         "{} cycles ({}), friction loss {:.1} W, peak side force {:.0} N, min film {:.2} um, {:.3} s/cycle (real-time factor {:.1})",
