@@ -140,6 +140,13 @@ pub struct Panel<'a> {
     pub series: Vec<Series<'a>>,
 }
 
+/// Loads the plots' font on this thread. plotters 0.3.7 loads the system font once per
+/// thread, through fontconfig (about 10 ms on the reference machine), on its first text;
+/// a thread that is going to draw can do it ahead, while other work runs.
+pub fn load_fonts() {
+    let _ = ("sans-serif", 22).into_font().box_size("0");
+}
+
 /// Writes stacked panels sharing an x label to `path` (PNG, 1000 px wide).
 pub fn write_panels(path: &Path, x_label: &str, panels: &[Panel]) -> Result<(), PlotError> {
     let err = |reason: String| PlotError {
