@@ -207,8 +207,9 @@ fn the_mass_conserving_film_balances_mass_on_every_step_and_over_the_cycle() {
 /// 0054d65 they moved by at most 2.9e-4, docs/validation.md); session 19 when held-gap
 /// loads also took later Newton iterations, cheap Jacobian refreshes and runs of three
 /// (against 0054d65 at most 4.1e-4 now, friction loss 4.1e-5, peak sideForce −6.2e-5);
-/// session 20 by round-off only (at most 9.3e-11 relative: the film's loads from nodal
-/// weights, the Greenwood–Tripp table's shared quadrature).
+/// session 20 by round-off only (at most 1.9e-10 relative: the film's loads from nodal
+/// weights, the Greenwood–Tripp table's shared quadrature, the mechanism's small LU; the
+/// two classes agree to 1.2e-11).
 /// Against the binary built from main before the
 /// mass-conserving film was wired (0054d65) they move by at most issue 12's 0.05 % in
 /// friction power loss and peak sideForce, and by less than 0.1 % in the rest: that
@@ -232,48 +233,48 @@ fn reynolds_mode_stays_within_0_05_percent_of_main_and_is_pinned_bit_for_bit() {
         (
             "frictionPowerLossW",
             s.friction_power_loss_w,
-            "170.6310551061454",
-            "170.63105510614838",
+            "170.63105510623387",
+            "170.63105510621085",
             "170.62408713090895",
             5e-4,
         ),
         (
             "peakSideForceN",
             s.peak_side_force_n,
-            "6903.107561216622",
-            "6903.107561161844",
+            "6903.1075611490105",
+            "6903.1075611390015",
             "6903.534719175992",
             5e-4,
         ),
         (
             "minFilmThicknessM",
             s.min_film_thickness_m,
-            "2.4992105851286328e-05",
-            "2.499210585141104e-05",
+            "2.499210585133571e-05",
+            "2.4992105851255313e-05",
             "0.000024997571788982706",
             1e-3,
         ),
         (
             "peakLateralKineticEnergyJ",
             s.peak_lateral_kinetic_energy_j,
-            "5.117389420460476e-05",
-            "5.117389420461963e-05",
+            "5.1173894206020935e-05",
+            "5.117389420571818e-05",
             "0.00005116873905910472",
             1e-3,
         ),
         (
             "peakFilmPressurePa",
             s.peak_film_pressure_pa,
-            "2190680.943606837",
-            "2190680.943310518",
+            "2190680.942993969",
+            "2190680.943019916",
             "2190450.503521636",
             1e-3,
         ),
         (
             "lastCycleChangeM",
             s.last_cycle_change_m,
-            "2.7123664034767735e-05",
-            "2.7123664034799082e-05",
+            "2.712366403501295e-05",
+            "2.7123664034878846e-05",
             "0.000027112533294552647",
             1e-3,
         ),

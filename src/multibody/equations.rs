@@ -10,7 +10,8 @@
 use super::bodies::{MechanismConfig, NC, NQ, NY};
 use super::constraints::{evaluate, ConstraintEval, Driver};
 use super::forces::{generalized_forces, LoadVector};
-use nalgebra::{Const, SMatrix, SVector, LU};
+use super::small_lu::SmallLu;
+use nalgebra::{SMatrix, SVector};
 
 const NA: usize = NQ + NC;
 
@@ -49,7 +50,7 @@ fn solve_massless_crank(
     force: &[f64; NQ],
 ) -> Option<SVector<f64, NA>> {
     let inv_m = massless_crank_inverse_masses(mass)?;
-    let lu = massless_crank_matrix(cfg, ce, &inv_m).lu();
+    let lu = SmallLu::new(&massless_crank_matrix(cfg, ce, &inv_m));
     massless_crank_solve(cfg, ce, &inv_m, force, &lu)
 }
 
@@ -122,7 +123,7 @@ fn massless_crank_solve(
     ce: &ConstraintEval,
     inv_m: &[f64; NQ],
     force: &[f64; NQ],
-    lu: &LU<f64, Const<NR>, Const<NR>>,
+    lu: &SmallLu<NR>,
 ) -> Option<SVector<f64, NA>> {
     use super::bodies::CRANK;
     let crank = CRANK..CRANK + 3;
@@ -180,7 +181,7 @@ struct CachedFactor {
     jacobian: SMatrix<f64, NC, NQ>,
     mass: [f64; NQ],
     released: bool,
-    lu: LU<f64, Const<NR>, Const<NR>>,
+    lu: SmallLu<NR>,
 }
 
 impl DynamicsCache {
@@ -211,7 +212,7 @@ impl DynamicsCache {
                 jacobian: ce.jacobian,
                 mass: *mass,
                 released: cfg.driver_released,
-                lu: massless_crank_matrix(cfg, ce, &inv_m).lu(),
+                lu: SmallLu::new(&massless_crank_matrix(cfg, ce, &inv_m)),
             });
         }
         let e = self.entry.as_ref()?;

@@ -1336,7 +1336,7 @@ pub(crate) fn project_dependent_velocities(
 struct NewtonMatrix {
     c0: f64,
     a: SMatrix<f64, NQ, NQ>,
-    lu: nalgebra::LU<f64, nalgebra::Const<NQ>, nalgebra::Const<NQ>>,
+    lu: super::small_lu::SmallLu<NQ>,
 }
 
 impl NewtonMatrix {
@@ -1351,7 +1351,11 @@ impl NewtonMatrix {
         for i in 0..NQ {
             s[(i, i)] += c0 * c0;
         }
-        Some(Self { c0, a, lu: s.lu() })
+        Some(Self {
+            c0,
+            a,
+            lu: super::small_lu::SmallLu::new(&s),
+        })
     }
 
     /// Δy with (c₀ I − J) Δy = r; `None` if the matrix is singular.
@@ -1412,7 +1416,7 @@ impl Partition {
             }
             b[r] = rhs[r];
         }
-        let x = a.lu().solve(&b)?;
+        let x = super::small_lu::SmallLu::new(&a).solve(&b)?;
         Some(std::array::from_fn(
             |c| if c < self.count { x[c] } else { 0.0 },
         ))

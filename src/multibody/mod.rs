@@ -49,6 +49,7 @@ pub mod forces;
 pub mod integrator;
 pub mod inverse;
 pub mod outputs;
+mod small_lu;
 pub mod state;
 
 #[cfg(test)]
