@@ -137,14 +137,29 @@ impl GasForce {
         // The burned fraction over the closed range for one start of combustion, computed
         // once per `soc` rather than once per λ of the inner bisection.
         let mut burned = Vec::with_capacity(closed_range.len());
-        let peak_of = |lambda: f64, burned: &[f64]| -> (f64, f64) {
+        // The first largest pressure of the closed range for λ ≥ 0 (as a scan in angle
+        // order with `>`) and its angle. Before the first burned sample p = base · (1 +
+        // λ · 0) = base, whatever λ: that prefix's first maximum (`unburned`: value and
+        // index) is found once per start of combustion, and each λ scans only the rest,
+        // which gives the same first maximum bit for bit (the bisections below call this
+        // 51 times per start, 31 starts: most of the fit's time was the prefix).
+        // `unburned`: the prefix's first maximum, its index and the prefix's length.
+        let peak_of = |lambda: f64, burned: &[f64], unburned: (f64, usize, usize)| -> (f64, f64) {
+            let start = closed_range.start;
             let mut best = (f64::MIN, 0.0);
-            for (i, &x_b) in closed_range.clone().zip(burned) {
+            let mut best_i = usize::MAX;
+            let skip = unburned.2.min(burned.len());
+            for (i, &x_b) in (start + skip..closed_range.end).zip(&burned[skip..]) {
                 let th = i as f64 * step;
                 let p = base.pressure_pa[i] * (1.0 + lambda * x_b);
                 if p > best.0 {
-                    best = (p, th);
+                    (best, best_i) = ((p, th), i);
                 }
+            }
+            let (p0, i0, _) = unburned;
+            // The prefix comes first in angle: it wins ties.
+            if i0 != usize::MAX && (p0 > best.0 || (p0 == best.0 && i0 < best_i)) {
+                best = (p0, i0 as f64 * step);
             }
             best
         };
@@ -155,17 +170,28 @@ impl GasForce {
                     .clone()
                     .map(|i| wiebe(opts, i as f64 * step, soc)),
             );
+            let skip = burned
+                .iter()
+                .position(|&x| x != 0.0)
+                .unwrap_or(burned.len());
+            let mut unburned = (f64::MIN, usize::MAX, skip);
+            for i in closed_range.start..closed_range.start + skip {
+                let p = base.pressure_pa[i] * (1.0 + 0.0);
+                if p > unburned.0 {
+                    unburned = (p, i, skip);
+                }
+            }
             let (mut lo, mut hi) = (0.0, 50.0);
             for _ in 0..50 {
                 let mid = 0.5 * (lo + hi);
-                if peak_of(mid, &burned).0 > opts.peak_pressure_pa {
+                if peak_of(mid, &burned, unburned).0 > opts.peak_pressure_pa {
                     hi = mid;
                 } else {
                     lo = mid;
                 }
             }
             let lambda = 0.5 * (lo + hi);
-            (lambda, peak_of(lambda, &burned).1)
+            (lambda, peak_of(lambda, &burned, unburned).1)
         };
         let (mut lo, mut hi) = (2.0 * PI - 40f64.to_radians(), target);
         for _ in 0..30 {
