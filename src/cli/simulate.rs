@@ -67,6 +67,9 @@ pub fn run(args: &SimulateArgs) -> Result<(), String> {
     let (tx, rx) = std::sync::mpsc::channel::<Drawing>();
     let out = &args.out;
     std::thread::scope(|scope| -> Result<(), String> {
+        // Owned here, so that an early return drops it and the drawer's wait ends (the
+        // scope joins the drawer before it returns).
+        let tx = tx;
         let drawer = scope.spawn(move || -> Result<Vec<PathBuf>, String> {
             load_fonts();
             // No drawing comes when the run fails.
