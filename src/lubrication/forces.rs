@@ -166,6 +166,24 @@ pub fn fill_nodal_load_weights(
     fill_nodal_weights::<false>(system, weights, shear_weight, friction_lever_m, out);
 }
 
+/// Starts both instances of [`fill_nodal_load_weights`]: the friction weights +0, the
+/// moment weights the geometric ones (no allocation once `out` has the length); returns
+/// the unknowns and the elements with Gauss-point weights.
+#[inline(always)]
+fn reset_nodal_weights(
+    weights: &PressureWeights,
+    shear_weight: &[f64],
+    view: &ElementView<'_>,
+    out: &mut NodalLoadWeights,
+) -> (usize, usize) {
+    let n = weights.moment_m3.len();
+    out.friction_m2.clear();
+    out.friction_m2.resize(n, 0.0);
+    out.moment_m3.clear();
+    out.moment_m3.extend_from_slice(&weights.moment_m3);
+    (n, (shear_weight.len() / 4).min(view.dofs.len()))
+}
+
 /// [`fill_nodal_load_weights`] in scalar arithmetic, fused or not (`F`): per node
 /// w_0 d_0 + w_1 d_1 + w_2 d_2 + w_3 d_3 left to right, as the AVX2 instance's lanes.
 #[inline(always)]
@@ -176,14 +194,9 @@ fn fill_nodal_weights<const F: bool>(
     friction_lever_m: &[f64],
     out: &mut NodalLoadWeights,
 ) {
-    let n = weights.moment_m3.len();
-    out.friction_m2.clear();
-    out.friction_m2.resize(n, 0.0);
-    out.moment_m3.clear();
-    out.moment_m3.extend_from_slice(&weights.moment_m3);
-    let (friction, moment) = (&mut out.friction_m2[..n], &mut out.moment_m3[..n]);
     let view = system.elements();
-    let n_el = (shear_weight.len() / 4).min(view.dofs.len());
+    let (n, n_el) = reset_nodal_weights(weights, shear_weight, &view, out);
+    let (friction, moment) = (&mut out.friction_m2[..n], &mut out.moment_m3[..n]);
     let points = shear_weight[..4 * n_el]
         .chunks_exact(4)
         .zip(friction_lever_m[..4 * n_el].chunks_exact(4));
@@ -222,14 +235,9 @@ unsafe fn fill_nodal_weights_avx2(
     out: &mut NodalLoadWeights,
 ) {
     use std::arch::x86_64::*;
-    let n = weights.moment_m3.len();
-    out.friction_m2.clear();
-    out.friction_m2.resize(n, 0.0);
-    out.moment_m3.clear();
-    out.moment_m3.extend_from_slice(&weights.moment_m3);
-    let (friction, moment) = (&mut out.friction_m2[..n], &mut out.moment_m3[..n]);
     let view = system.elements();
-    let n_el = (shear_weight.len() / 4).min(view.dofs.len());
+    let (n, n_el) = reset_nodal_weights(weights, shear_weight, &view, out);
+    let (friction, moment) = (&mut out.friction_m2[..n], &mut out.moment_m3[..n]);
     let points = shear_weight[..4 * n_el]
         .chunks_exact(4)
         .zip(friction_lever_m[..4 * n_el].chunks_exact(4));

@@ -1494,18 +1494,7 @@ impl FilmSolver {
             free_load
         };
         let stats = self.last_stats;
-        let [film] = if self.ehd.is_some() {
-            let g = &*self.gauss;
-            pressure_loads(
-                &self.system,
-                &self.weights,
-                &self.poiseuille_weight,
-                &g.friction_lever_m,
-                [self.system.pressure()],
-            )
-        } else {
-            self.rigid_pressure_loads(|s| [s.pressure()])
-        };
+        let [film] = self.reynolds_pressure_loads(|s| [s.pressure()]);
         let max_p = self.system.pressure().iter().fold(0.0f64, |m, &v| m.max(v));
         let free = self.system.dof_count();
         let load = SkirtLoad {
@@ -1575,7 +1564,7 @@ impl FilmSolver {
         };
         self.held_at = Some(*base);
         self.last_stats = stats;
-        let [film] = self.rigid_pressure_loads(|s| [s.pressure()]);
+        let [film] = self.reynolds_pressure_loads(|s| [s.pressure()]);
         let g = &*self.gauss;
         // The pressure-free parts at the new velocity: the Couette shear scales with u,
         // the asperity friction with the sliding sign's smooth ratio; the contact force
@@ -1630,13 +1619,25 @@ impl FilmSolver {
         }
     }
 
-    /// The rigid film's pressure loads of the Reynolds system's `fields` (solved at the
-    /// gap of the last Gauss pass): [`nodal_loads`] with the nodal weights of that gap,
-    /// filled first if this pass has not filled them.
-    fn rigid_pressure_loads<const N: usize>(
+    /// The pressure loads of the Reynolds system's `fields` (solved at the gap of the
+    /// last Gauss pass). A rigid film: [`nodal_loads`] with the nodal weights of that
+    /// gap, filled first if this pass has not filled them. An elastic one, whose coupled
+    /// iterations redo the Gauss pass: the Gauss-point sums ([`pressure_loads`]).
+    fn reynolds_pressure_loads<const N: usize>(
         &mut self,
         fields: impl for<'a> Fn(&'a ReynoldsSystem) -> [&'a [f64]; N],
     ) -> [PressureLoad; N] {
+        if self.ehd.is_some() {
+            let g = &*self.gauss;
+            let (w, pw) = (&self.weights, &self.poiseuille_weight);
+            return pressure_loads(
+                &self.system,
+                w,
+                pw,
+                &g.friction_lever_m,
+                fields(&self.system),
+            );
+        }
         if !self.nodal_valid {
             fill_nodal_load_weights(
                 &self.system,
@@ -1698,18 +1699,7 @@ impl FilmSolver {
         fn fields(s: &ReynoldsSystem) -> [&[f64]; 2] {
             [s.pressure_d_top(), s.pressure_d_bottom()]
         }
-        let [jt, jb] = if self.ehd.is_some() {
-            let g = &*self.gauss;
-            pressure_loads(
-                &self.system,
-                &self.weights,
-                &self.poiseuille_weight,
-                &g.friction_lever_m,
-                fields(&self.system),
-            )
-        } else {
-            self.rigid_pressure_loads(fields)
-        };
+        let [jt, jb] = self.reynolds_pressure_loads(fields);
         let mut rates = [
             [jt.lateral_n, jb.lateral_n],
             [jt.moment_nm, jb.moment_nm],
