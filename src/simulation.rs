@@ -127,7 +127,21 @@ pub fn run_to_periodic(
     params: &Parameters,
     gas: &GasForce,
     options: &RunOptions,
+    progress: impl FnMut(usize, usize, usize),
+) -> Result<RunResult, ModelError> {
+    run_to_periodic_observed(params, gas, options, progress, |_, _, _| {})
+}
+
+/// [`run_to_periodic`], with `on_sample(cycle, index, sample)` called for each sample as
+/// it is recorded (index 0 is a cycle's first): the last cycle's are the result's
+/// `last_cycle`. A caller can work on the samples while the run goes on (`piston
+/// simulate` formats the CSV rows on another core).
+pub fn run_to_periodic_observed(
+    params: &Parameters,
+    gas: &GasForce,
+    options: &RunOptions,
     mut progress: impl FnMut(usize, usize, usize),
+    mut on_sample: impl FnMut(usize, usize, &Sample),
 ) -> Result<RunResult, ModelError> {
     let mut model = PistonModel::with_tables(
         params.clone(),
@@ -170,10 +184,14 @@ pub fn run_to_periodic(
     };
     while cycles < options.max_cycles.max(1) {
         current.clear();
-        current.push(set_and_sample(&mut model)?);
+        let first = set_and_sample(&mut model)?;
+        on_sample(cycles, 0, &first);
+        current.push(first);
         for k in 0..n {
             model.advance_to(model.time() + dt)?;
-            current.push(set_and_sample(&mut model)?);
+            let sample = set_and_sample(&mut model)?;
+            on_sample(cycles, k + 1, &sample);
+            current.push(sample);
             let side = model.outputs().side_force_n.abs();
             if peak.as_ref().is_none_or(|(_, f, _)| side > *f) {
                 peak = Some((k + 1, side, model.snapshot()));

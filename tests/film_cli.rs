@@ -238,3 +238,60 @@ fn an_engine_files_bore_table_is_read_relative_to_it() {
     }
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn simulate_writes_the_library_runs_csv_and_every_plot() {
+    // `piston simulate` formats the CSV rows on another thread as the run records them
+    // and draws the plots on two: the file is the library's `write_cycle_csv` of the same
+    // run, byte for byte, and every plot is there.
+    use piston_lubrication::gas::GasForce;
+    use piston_lubrication::params::Parameters;
+    use piston_lubrication::report::write_cycle_csv;
+    use piston_lubrication::simulation::{run_to_periodic, RunOptions};
+    let dir = std::env::temp_dir().join(format!("cli-simulate-files-{}", std::process::id()));
+    let out = dir.join("run");
+    let o = piston(&[
+        "simulate",
+        "--cycles",
+        "2",
+        "--step-deg",
+        "2",
+        "--quiet",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let p = Parameters::default();
+    let options = RunOptions {
+        step_angle_rad: 2f64.to_radians(),
+        max_cycles: 2,
+        min_cycles: 2,
+        ..Default::default()
+    };
+    let r = run_to_periodic(&p, &GasForce::reference(&p), &options, |_, _, _| {}).unwrap();
+    assert_eq!(r.last_cycle.len(), 361);
+    let expected = dir.join("expected.csv");
+    write_cycle_csv(&expected, &r.last_cycle).unwrap();
+    let (a, b) = (
+        std::fs::read(out.join("cycle.csv")).unwrap(),
+        std::fs::read(&expected).unwrap(),
+    );
+    assert_eq!(a.len(), b.len());
+    assert!(a == b, "cycle.csv differs from the library's");
+    for name in [
+        "eccentricity.png",
+        "tilt.png",
+        "side_force.png",
+        "friction.png",
+        "film_thickness.png",
+        "pressure_map.png",
+        "film_thickness_map.png",
+    ] {
+        let bytes = std::fs::read(out.join(name)).unwrap();
+        assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n", "{name}");
+        assert!(bytes.len() > 10_000, "{name}: {} bytes", bytes.len());
+    }
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(stdout.contains("and 7 plots in"), "{stdout}");
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -2,12 +2,24 @@
 //! write cycle.csv, summary.json and plots.
 
 use super::common::{EngineArgs, GasArgs, RunArgs};
-use crate::report::plots::load_fonts;
-use crate::report::{plot_cycle, write_cycle_csv, write_node_map, write_pressure_map, NodeField};
-use crate::simulation::{run_to_periodic, steps_per_cycle};
+use crate::report::plots::{load_fonts, plot_cycle_file, CYCLE_PLOTS};
+use crate::report::{
+    cycle_start_deg_of, write_cycle_csv, write_node_map, write_pressure_map, CycleCsv, NodeField,
+    Sample,
+};
+use crate::simulation::{run_to_periodic_observed, steps_per_cycle};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use std::path::PathBuf;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::mpsc::Receiver;
+use std::sync::Arc;
+
+/// Threads that draw the plots (each loads the font once, during the run).
+const DRAWERS: usize = 2;
+
+/// Samples per message to the CSV formatter.
+const CSV_BATCH: usize = 64;
 
 /// Flags of `piston simulate`.
 #[derive(Debug, Args)]
@@ -58,43 +70,85 @@ pub fn run(args: &SimulateArgs) -> Result<(), String> {
         )
         .map_err(|e| e.to_string())?,
     );
-    // The plots are drawn on a thread of their own, which loads the system font while
-    // the engine runs: plotters 0.3.7 loads it once per thread, through fontconfig
-    // (about 10 ms here; its shared cache is looked up but not used), so all drawing
-    // stays on that one thread. This thread writes cycle.csv and summary.json in the
-    // meantime. Each file is written by one thread: the same bytes as one after the
-    // other.
-    let (tx, rx) = std::sync::mpsc::channel::<Drawing>();
+    // The plots are drawn on two threads of their own, which load the system font while
+    // the engine runs: plotters 0.3.7 loads it once per thread, through fontconfig (about
+    // 10 ms here; its shared cache is looked up but not used), so each drawer pays it
+    // during the run, not after it, one drawer after the other (two at once would take
+    // both cores from the run's set-up). When the run ends the drawers take the files
+    // one at a time from a shared counter. The CSV rows are formatted on a thread of
+    // their own as the run records them (the last cycle's are the file), and this thread
+    // writes them and summary.json while the drawers draw. Each file is written by one
+    // thread, with the same bytes as one thread doing it all.
     let out = &args.out;
+    let next_plot = AtomicUsize::new(0);
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     std::thread::scope(|scope| -> Result<(), String> {
-        // Owned here, so that an early return drops it and the drawer's wait ends (the
-        // scope joins the drawer before it returns).
-        let tx = tx;
-        let drawer = scope.spawn(move || -> Result<Vec<PathBuf>, String> {
-            load_fonts();
-            // No drawing comes when the run fails.
-            let Ok(d) = rx.recv() else {
-                return Ok(Vec::new());
-            };
-            let mut plots = plot_cycle(out, &d.samples).map_err(|e| e.to_string())?;
-            if let Some((nodes, maps)) = &d.peak {
-                for (field, name, title) in maps {
-                    let path = out.join(name);
-                    match field {
-                        None => write_pressure_map(&path, title, nodes),
-                        Some(f) => write_node_map(&path, title, nodes, *f, None),
+        let mut senders = Vec::with_capacity(DRAWERS);
+        let mut drawers = Vec::with_capacity(DRAWERS);
+        // The previous drawer's "font loaded".
+        let mut font_ready: Option<Receiver<()>> = None;
+        for _ in 0..DRAWERS {
+            // Owned here, so that an early return drops it and the drawer's wait ends
+            // (the scope joins the drawers before it returns).
+            let (tx, rx) = std::sync::mpsc::channel::<Arc<Drawing>>();
+            senders.push(tx);
+            let next_plot = &next_plot;
+            let wait_for = font_ready.take();
+            let (loaded, ready) = std::sync::mpsc::channel::<()>();
+            font_ready = Some(ready);
+            drawers.push(
+                scope.spawn(move || -> Result<Vec<(usize, PathBuf)>, String> {
+                    if let Some(previous) = wait_for {
+                        // Returns when the previous drawer drops its sender: when it has
+                        // loaded its font (or ended early).
+                        let _ = previous.recv();
                     }
-                    .map_err(|e| e.to_string())?;
-                    plots.push(path);
+                    load_fonts();
+                    drop(loaded);
+                    // No drawing comes when the run fails.
+                    let Ok(d) = rx.recv() else {
+                        return Ok(Vec::new());
+                    };
+                    draw_files(out, &d, next_plot)
+                }),
+            );
+        }
+        // The CSV rows, formatted on a thread of their own as the run records them, in
+        // batches (one message per step would cost the run a wake-up each), for the
+        // cycles that can be the last; with one core, after the run.
+        let (csv_tx, csv_rx) = std::sync::mpsc::channel::<(usize, usize, Vec<Sample>)>();
+        let csv_tx = (cores > 1).then_some(csv_tx);
+        let formatter = scope.spawn(move || format_rows(csv_rx));
+        let mut batch = Vec::with_capacity(CSV_BATCH);
+        let mut batch_start = (0, 0);
+        let result = run_to_periodic_observed(
+            &params,
+            &gas,
+            &options,
+            |cycle, step, _| {
+                if step == 1 {
+                    bar.set_message(format!("{}", cycle + 1));
                 }
-            }
-            Ok(plots)
-        });
-        let result = run_to_periodic(&params, &gas, &options, |cycle, step, _| {
-            bar.set_message(format!("{}", cycle + 1));
-            bar.set_position(cycle as u64 * n + step as u64);
-        })
+                bar.set_position(cycle as u64 * n + step as u64);
+            },
+            |cycle, index, sample| {
+                // Only a cycle that can be the last (the run stops after `min_cycles` at
+                // the earliest).
+                let Some(tx) = csv_tx.as_ref().filter(|_| cycle + 1 >= options.min_cycles) else {
+                    return;
+                };
+                if batch.is_empty() {
+                    batch_start = (cycle, index);
+                }
+                batch.push(*sample);
+                if batch.len() == CSV_BATCH || index as u64 == n {
+                    let full = std::mem::replace(&mut batch, Vec::with_capacity(CSV_BATCH));
+                    let _ = tx.send((batch_start.0, batch_start.1, full));
+                }
+            },
+        )
         .map_err(|e| e.to_string())?;
+        drop(csv_tx);
         bar.finish_and_clear();
         // The film field at the peak side force, and the maps to draw from it.
         let mut peak = None;
@@ -138,24 +192,95 @@ pub fn run(args: &SimulateArgs) -> Result<(), String> {
             }
             peak = Some((nodes, maps));
         }
-        let drawing = Drawing {
+        let drawing = Arc::new(Drawing {
             samples: result.last_cycle.clone(),
             peak,
-        };
+        });
         // A drawer that has already failed has dropped its receiver: its error follows.
-        let _ = tx.send(drawing);
+        for tx in &senders {
+            let _ = tx.send(Arc::clone(&drawing));
+        }
+        drop(senders);
         let csv = out.join("cycle.csv");
-        write_cycle_csv(&csv, &result.last_cycle).map_err(|e| format!("{}: {e}", csv.display()))?;
+        // The formatter's last cycle is the run's (the check is cheap); otherwise, or
+        // with one core, formatted here.
+        let written = match formatter.join() {
+            Ok(Some((_, rows, samples))) if samples == result.last_cycle => {
+                std::fs::write(&csv, rows.into_bytes())
+            }
+            _ => write_cycle_csv(&csv, &result.last_cycle),
+        };
+        written.map_err(|e| format!("{}: {e}", csv.display()))?;
         let summary_path = out.join("summary.json");
         let json = serde_json::to_string_pretty(&result.summary).map_err(|e| e.to_string())?;
         std::fs::write(&summary_path, json + "\n")
             .map_err(|e| format!("{}: {e}", summary_path.display()))?;
-        let plots = drawer
-            .join()
-            .unwrap_or_else(|_| Err("drawing the plots failed".to_string()))?;
+        let mut plots = Vec::new();
+        for drawer in drawers {
+            plots.extend(
+                drawer
+                    .join()
+                    .unwrap_or_else(|_| Err("drawing the plots failed".to_string()))?,
+            );
+        }
+        // In the order of one drawer alone: the cycle's plots, then the maps.
+        plots.sort_by_key(|(i, _)| *i);
+        let plots: Vec<PathBuf> = plots.into_iter().map(|(_, p)| p).collect();
         report(&args.out, &result, &csv, &summary_path, &plots);
         Ok(())
     })
+}
+
+/// A drawer's share of the files: it takes plot numbers from `next` until none is left
+/// (the cycle's plots, [`CYCLE_PLOTS`], then the maps) and returns them with the files.
+fn draw_files(
+    out: &std::path::Path,
+    d: &Drawing,
+    next: &AtomicUsize,
+) -> Result<Vec<(usize, PathBuf)>, String> {
+    let maps = d.peak.as_ref().map_or(&[][..], |(_, m)| &m[..]);
+    let mut written = Vec::new();
+    loop {
+        let i = next.fetch_add(1, Ordering::Relaxed);
+        let path = if i < CYCLE_PLOTS.len() {
+            plot_cycle_file(out, &d.samples, i).map_err(|e| e.to_string())?
+        } else if let (Some((nodes, _)), Some((field, name, title))) =
+            (&d.peak, maps.get(i - CYCLE_PLOTS.len()))
+        {
+            let path = out.join(name);
+            match field {
+                None => write_pressure_map(&path, title, nodes),
+                Some(f) => write_node_map(&path, title, nodes, *f, None),
+            }
+            .map_err(|e| e.to_string())?;
+            path
+        } else {
+            return Ok(written);
+        };
+        written.push((i, path));
+    }
+}
+
+/// The CSV formatter: rows arrive in batches (cycle, index of the batch's first sample in
+/// its cycle, samples); a batch at index 0 starts a cycle. Returns the last cycle: its
+/// index, its CSV and its samples (to check it against the run's last cycle).
+fn format_rows(
+    batches: Receiver<(usize, usize, Vec<Sample>)>,
+) -> Option<(usize, CycleCsv, Vec<Sample>)> {
+    let mut cycle: Option<(usize, CycleCsv, Vec<Sample>)> = None;
+    for (c, first, batch) in batches {
+        if first == 0 {
+            let start = batch.first().map_or(0.0, cycle_start_deg_of);
+            cycle = Some((c, CycleCsv::new(start), Vec::with_capacity(batch.len())));
+        }
+        if let Some((_, csv, samples)) = cycle.as_mut().filter(|(i, _, _)| *i == c) {
+            for s in &batch {
+                csv.push(s);
+            }
+            samples.extend_from_slice(&batch);
+        }
+    }
+    cycle
 }
 
 /// The run's summary line, the elastic skirt's totals and the files written.

@@ -164,26 +164,41 @@ pub fn write_panels(path: &Path, x_label: &str, panels: &[Panel]) -> Result<(), 
     Ok(())
 }
 
+/// The files of [`plot_cycle`], in its order.
+pub const CYCLE_PLOTS: [&str; 5] = [
+    "eccentricity.png",
+    "tilt.png",
+    "side_force.png",
+    "friction.png",
+    "film_thickness.png",
+];
+
 /// The standard plots of a cycle into `dir`: eccentricity.png, tilt.png, side_force.png,
-/// friction.png, film_thickness.png. Returns the files written.
+/// friction.png, film_thickness.png ([`CYCLE_PLOTS`]). Returns the files written.
 pub fn plot_cycle(dir: &Path, samples: &[Sample]) -> Result<Vec<std::path::PathBuf>, PlotError> {
+    (0..CYCLE_PLOTS.len())
+        .map(|i| plot_cycle_file(dir, samples, i))
+        .collect()
+}
+
+/// Plot `index` of [`CYCLE_PLOTS`] of a cycle into `dir` (each file alone, so that
+/// threads can share the plots out). Returns the file written.
+///
+/// # Panics
+/// If `index` is not below `CYCLE_PLOTS.len()`.
+pub fn plot_cycle_file(
+    dir: &Path,
+    samples: &[Sample],
+    index: usize,
+) -> Result<std::path::PathBuf, PlotError> {
     let start = super::cycle_start_deg(samples);
     let deg = |s: &Sample| s.outputs.crank_angle_rad.to_degrees() - start;
     let curve = |label, f: &dyn Fn(&Sample) -> f64| Series {
         label,
         points: samples.iter().map(|s| (deg(s), f(s))).collect(),
     };
-    let x = "crank angle [deg] (firing TDC at 360)";
-    let mut files = Vec::new();
-    let mut write = |name: &str, panels: Vec<Panel>| -> Result<(), PlotError> {
-        let path = dir.join(name);
-        write_panels(&path, x, &panels)?;
-        files.push(path);
-        Ok(())
-    };
-    write(
-        "eccentricity.png",
-        vec![Panel {
+    let panels = match index {
+        0 => vec![Panel {
             title: "Skirt eccentricities (+ toward major thrust)",
             y_label: "e [um]",
             series: vec![
@@ -191,18 +206,12 @@ pub fn plot_cycle(dir: &Path, samples: &[Sample]) -> Result<Vec<std::path::PathB
                 curve("e_bottom", &|s| s.outputs.eccentricity_bottom_m * 1e6),
             ],
         }],
-    )?;
-    write(
-        "tilt.png",
-        vec![Panel {
+        1 => vec![Panel {
             title: "Piston tilt",
             y_label: "tilt [mrad]",
             series: vec![curve("tilt", &|s| s.outputs.tilt_rad * 1e3)],
         }],
-    )?;
-    write(
-        "side_force.png",
-        vec![Panel {
+        2 => vec![Panel {
             title: "Skirt side force on the liner (+ toward major thrust)",
             y_label: "force [N]",
             series: vec![
@@ -210,10 +219,7 @@ pub fn plot_cycle(dir: &Path, samples: &[Sample]) -> Result<Vec<std::path::PathB
                 curve("contactForce", &|s| s.outputs.contact_force_n),
             ],
         }],
-    )?;
-    write(
-        "friction.png",
-        vec![
+        3 => vec![
             Panel {
                 title: "Skirt friction force on the piston (+ toward head)",
                 y_label: "force [N]",
@@ -225,16 +231,16 @@ pub fn plot_cycle(dir: &Path, samples: &[Sample]) -> Result<Vec<std::path::PathB
                 series: vec![curve("frictionPower", &|s| s.outputs.friction_power_w)],
             },
         ],
-    )?;
-    write(
-        "film_thickness.png",
-        vec![Panel {
+        4 => vec![Panel {
             title: "Minimum film thickness",
             y_label: "h_min [um]",
             series: vec![curve("minFilmThickness", &|s| {
                 s.outputs.min_film_thickness_m * 1e6
             })],
         }],
-    )?;
-    Ok(files)
+        _ => panic!("no cycle plot {index}"),
+    };
+    let path = dir.join(CYCLE_PLOTS[index]);
+    write_panels(&path, "crank angle [deg] (firing TDC at 360)", &panels)?;
+    Ok(path)
 }
