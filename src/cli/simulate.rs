@@ -215,13 +215,18 @@ pub fn run(args: &SimulateArgs) -> Result<(), String> {
         let json = serde_json::to_string_pretty(&result.summary).map_err(|e| e.to_string())?;
         std::fs::write(&summary_path, json + "\n")
             .map_err(|e| format!("{}: {e}", summary_path.display()))?;
+        // Every drawer joined before the first error is returned (a panicking drawer
+        // left unjoined would make the scope panic).
+        let joined: Vec<_> = drawers
+            .into_iter()
+            .map(|d| {
+                d.join()
+                    .unwrap_or_else(|_| Err("drawing the plots failed".to_string()))
+            })
+            .collect();
         let mut plots = Vec::new();
-        for drawer in drawers {
-            plots.extend(
-                drawer
-                    .join()
-                    .unwrap_or_else(|_| Err("drawing the plots failed".to_string()))?,
-            );
+        for files in joined {
+            plots.extend(files?);
         }
         // In the order of one drawer alone: the cycle's plots, then the maps.
         plots.sort_by_key(|(i, _)| *i);
