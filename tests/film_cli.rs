@@ -9,6 +9,19 @@ fn piston(args: &[&str]) -> std::process::Output {
         .unwrap()
 }
 
+/// `piston simulate` with `extra` flags, `cycles` cycles at 2° steps, quiet, into `out`;
+/// asserts that it succeeds.
+fn simulate_2deg(extra: &[&str], cycles: usize, out: &std::path::Path) -> std::process::Output {
+    let cycles = cycles.to_string();
+    let mut args = vec!["simulate"];
+    args.extend_from_slice(extra);
+    args.extend(["--cycles", &cycles, "--step-deg", "2", "--quiet", "--out"]);
+    args.push(out.to_str().unwrap());
+    let o = piston(&args);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    o
+}
+
 #[test]
 fn film_prints_one_json_object_with_the_documented_keys() {
     let out = piston(&[
@@ -215,19 +228,7 @@ fn an_engine_files_bore_table_is_read_relative_to_it() {
     std::fs::write(&wide_engine, r#"{"clearance": 54e-6, "heldGapReuse": 0}"#).unwrap();
     let summary = |engine: &std::path::Path, out: &str| {
         let out = dir.join(out);
-        let o = piston(&[
-            "simulate",
-            "--engine",
-            engine.to_str().unwrap(),
-            "--cycles",
-            "1",
-            "--step-deg",
-            "2",
-            "--quiet",
-            "--out",
-            out.to_str().unwrap(),
-        ]);
-        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        simulate_2deg(&["--engine", engine.to_str().unwrap()], 1, &out);
         let text = std::fs::read_to_string(out.join("summary.json")).unwrap();
         serde_json::from_str::<serde_json::Value>(&text).unwrap()
     };
@@ -250,17 +251,7 @@ fn simulate_writes_the_library_runs_csv_and_every_plot() {
     use piston_lubrication::simulation::{run_to_periodic, RunOptions};
     let dir = std::env::temp_dir().join(format!("cli-simulate-files-{}", std::process::id()));
     let out = dir.join("run");
-    let o = piston(&[
-        "simulate",
-        "--cycles",
-        "2",
-        "--step-deg",
-        "2",
-        "--quiet",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = simulate_2deg(&[], 2, &out);
     let p = Parameters::default();
     let options = RunOptions {
         step_angle_rad: 2f64.to_radians(),
