@@ -290,7 +290,8 @@ mod tests {
             0x4317_9085_685d_83c9
         )));
         // And values as a run writes them, most of which take zmij's (83 % of a
-        // reference cycle's cycle.csv: zeros and whole numbers do not).
+        // reference cycle's cycle.csv; 13 % are zeros, written directly, and 4 % whole
+        // numbers or few fraction bits, which keep core::fmt).
         let mut fast = 0;
         for i in 0..20_000 {
             let v = (i as f64 * 0.37 - 3000.0) * 1e-6;
