@@ -182,10 +182,8 @@ pub fn plot_cycle(dir: &Path, samples: &[Sample]) -> Result<Vec<std::path::PathB
 }
 
 /// Plot `index` of [`CYCLE_PLOTS`] of a cycle into `dir` (each file alone, so that
-/// threads can share the plots out). Returns the file written.
-///
-/// # Panics
-/// If `index` is not below `CYCLE_PLOTS.len()`.
+/// threads can share the plots out). Returns the file written; an error for an `index`
+/// past the list.
 pub fn plot_cycle_file(
     dir: &Path,
     samples: &[Sample],
@@ -238,7 +236,12 @@ pub fn plot_cycle_file(
                 s.outputs.min_film_thickness_m * 1e6
             })],
         }],
-        _ => panic!("no cycle plot {index}"),
+        _ => {
+            return Err(PlotError {
+                path: dir.display().to_string(),
+                reason: format!("no cycle plot {index} (there are {})", CYCLE_PLOTS.len()),
+            })
+        }
     };
     let path = dir.join(CYCLE_PLOTS[index]);
     write_panels(&path, "crank angle [deg] (firing TDC at 360)", &panels)?;
