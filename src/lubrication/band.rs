@@ -549,22 +549,69 @@ with_avx2_twin! {
     /// (`band_residual_dyn`, the tests' reference), so bit for bit its values there;
     /// `ReynoldsSystem::flux_residual` is the same sum per node. A row whose band
     /// window holds no p_j ≠ 0 is −b_r + 0 without a sum (the same bits).
+    ///
+    /// With `tensor` (K [`is_tensor_stencil`]) the rows away from the block's ends sum
+    /// only the stencil's slots ([`tensor_row`]), the same bits.
     pub(super) fn band_residual_rows / band_residual_rows_avx2(
         k: &[f64],
         width: usize,
+        tensor: bool,
         p: &[f64],
         b: &[f64],
         rows: &[bool],
         out: &mut [f64],
     ) {
-        dispatch_width!(width, FUSED, residual_rows_w(k, width, p, b, rows, out))
+        dispatch_width!(width, FUSED, residual_rows_w(k, width, tensor, p, b, rows, out))
     }
+}
+
+/// Whether a block's K is +0 in its lower band outside the offsets 1, w − 2, w − 1 and
+/// w below the diagonal: bilinear elements on a tensor grid numbered along its shorter
+/// direction of w − 1 unknowns (the assembly leaves the slots no element reaches +0).
+pub(super) fn is_tensor_stencil(offsets: impl IntoIterator<Item = usize>, width: usize) -> bool {
+    let stencil = [1, width.wrapping_sub(2), width.wrapping_sub(1), width];
+    width >= 4 && offsets.into_iter().all(|d| d == 0 || stencil.contains(&d))
+}
+
+/// λ_r = (K p − b)_r of one row r (w ≤ r < len − w) of a [`is_tensor_stencil`] K from
+/// the stencil's slots only: bit for bit the full row's sum in [`residual_rows_w`]
+/// for finite p. The lower part puts each slot in the lane `dot_f` gives it over the
+/// row's window (slot s in lane s mod 4), each lane's slots in ascending order; a
+/// skipped slot's product is ±0, and a lane, which starts at +0, is never −0 (a sum is
+/// −0 only if both terms are), so adding ±0 leaves it as it is. Likewise −b_r + dot is
+/// never −0, nor is any multiply-add on it after, so the mirrored terms of the skipped
+/// slots (each adding ±0) leave it as it is too.
+#[inline(always)]
+fn tensor_row<const W: usize, const F: bool>(k: &[f64], p: &[f64], b_r: f64, r: usize) -> f64 {
+    // Called for W ≥ 4 only (the saturating offsets are the plain ones there).
+    let (w1, w2) = (W.saturating_sub(1), W.saturating_sub(2));
+    let stride = W + 1;
+    let row = &k[r * stride..r * stride + stride];
+    let q = &p[r - W..r + W + 1];
+    let mut a = [0.0f64; 4];
+    // Slots 0, 1, 2 (offsets w, w − 1, w − 2), then w − 1 (offset 1) and the diagonal.
+    a[0] = madd::<F>(row[0], q[0], a[0]);
+    a[1] = madd::<F>(row[1], q[1], a[1]);
+    a[2] = madd::<F>(row[2], q[2], a[2]);
+    a[w1 & 3] = madd::<F>(row[w1], q[w1], a[w1 & 3]);
+    a[W & 3] = madd::<F>(row[W], q[W], a[W & 3]);
+    let mut s = -b_r;
+    s += (a[0] + a[1]) + (a[2] + a[3]);
+    // Column r below the diagonal: rows r + d, d = 1, w − 2, w − 1, w in ascending order.
+    for d in [1, w2, w1, W] {
+        let pj = q[W + d];
+        if pj != 0.0 {
+            s = madd::<F>(k[(r + d) * stride + W - d], pj, s);
+        }
+    }
+    s
 }
 
 #[inline(always)]
 fn residual_rows_w<const W: usize, const F: bool>(
     k: &[f64],
     width: usize,
+    tensor: bool,
     p: &[f64],
     b: &[f64],
     rows: &[bool],
@@ -596,6 +643,10 @@ fn residual_rows_w<const W: usize, const F: bool>(
         let near = last_nonzero.is_some_and(|j| r - j <= w) || next_nonzero - r <= w;
         if !near {
             out[r] = -b[r] + 0.0;
+            continue;
+        }
+        if W >= 4 && tensor && r >= W && r + W < len {
+            out[r] = tensor_row::<W, F>(k, p, b[r], r);
             continue;
         }
         let row = &k[r * stride..r * stride + stride];
@@ -876,9 +927,9 @@ mod tests {
         };
         let residual = |k: &[f64], w, p: &[f64], b: &[f64], rows: &[bool], out: &mut [f64]| {
             if dispatched {
-                band_residual_rows(k, w, p, b, rows, out)
+                band_residual_rows(k, w, false, p, b, rows, out)
             } else {
-                dispatch_width!(w, F, residual_rows_w(k, w, p, b, rows, out))
+                dispatch_width!(w, F, residual_rows_w(k, w, false, p, b, rows, out))
             }
         };
         for w in 1..=50usize {
@@ -1038,6 +1089,114 @@ mod tests {
                 );
             }
         }
+    }
+
+    /// A band whose lower part is nonzero only at the offsets of bilinear elements on
+    /// a grid numbered along rows of w − 1 nodes (1, w − 2, w − 1, w), +0 elsewhere, as
+    /// the assembly leaves it; deterministic from `seed`.
+    fn stencil_matrix(len: usize, w: usize, seed: u64) -> Vec<f64> {
+        let stride = w + 1;
+        let offsets = [1, w - 2, w - 1, w];
+        let mut s = seed;
+        let mut next = || {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((s >> 11) as f64) / ((1u64 << 53) as f64)
+        };
+        let mut k = vec![0.0; len * stride];
+        for r in 0..len {
+            for d in offsets {
+                if d <= r {
+                    let v = next();
+                    // Some exact zeros of either sign at the stencil's slots too.
+                    k[r * stride + w - d] = match v {
+                        v if v < 0.05 => 0.0,
+                        v if v < 0.1 => -0.0,
+                        v => -v,
+                    };
+                }
+            }
+            k[r * stride + w] = 2.0 * w as f64 + 1.0 + next();
+        }
+        k
+    }
+
+    /// The stencil's rows are the full rows' bits: every width, dispatched and
+    /// baseline instances, fused or not, with zero runs (of either sign) in p, at every
+    /// row and at a subset of rows; the rows outside the subset are left as they were.
+    #[test]
+    fn tensor_stencil_residual_rows_are_the_full_rows_bits() {
+        fn check<const F: bool>(dispatched: bool) -> usize {
+            let residual =
+                |k: &[f64], w, tensor, p: &[f64], b: &[f64], rows: &[bool], out: &mut [f64]| {
+                    if dispatched {
+                        band_residual_rows(k, w, tensor, p, b, rows, out)
+                    } else {
+                        dispatch_width!(w, F, residual_rows_w(k, w, tensor, p, b, rows, out))
+                    }
+                };
+            let mut rows_checked = 0;
+            for w in 4..=50usize {
+                for len in [w - 1, w + 1, 2 * w + 1, 3 * w + 5, 7 * w + 3] {
+                    let k = stencil_matrix(len, w, (w * 7919 + len) as u64);
+                    let p: Vec<f64> = (0..len)
+                        .map(|i| match (i / (w + 2)) % 3 {
+                            1 if i % 2 == 0 => 0.0,
+                            1 => -0.0,
+                            _ => (i as f64 * 0.61).sin(),
+                        })
+                        .collect();
+                    let b: Vec<f64> = (0..len)
+                        .map(|i| {
+                            if i % 5 == 0 {
+                                -0.0
+                            } else {
+                                (i as f64 * 0.29).cos()
+                            }
+                        })
+                        .collect();
+                    let all = vec![true; len];
+                    let some: Vec<bool> = (0..len).map(|i| i % 3 != 1).collect();
+                    for rows in [&all, &some] {
+                        let mut full = vec![f64::NAN; len];
+                        let mut with = vec![f64::NAN; len];
+                        residual(&k, w, false, &p, &b, rows, &mut full);
+                        residual(&k, w, true, &p, &b, rows, &mut with);
+                        let mut reference = vec![0.0; len];
+                        band_residual_dyn::<F>(&k, w, &p, &b, &mut reference);
+                        for r in 0..len {
+                            if rows[r] {
+                                let (a, e) = (with[r].to_bits(), reference[r].to_bits());
+                                assert_eq!(a, e, "w {w} len {len} row {r}");
+                                assert_eq!(full[r].to_bits(), e, "w {w} len {len} row {r}");
+                                rows_checked += usize::from(r >= w && r + w < len);
+                            } else {
+                                assert!(with[r].is_nan() && full[r].is_nan());
+                            }
+                        }
+                    }
+                }
+            }
+            rows_checked
+        }
+        assert!(check::<false>(false) > 10_000);
+        assert!(check::<true>(false) > 10_000);
+        if super::super::cpu::avx2_fma() {
+            check::<true>(true);
+        } else {
+            check::<false>(true);
+        }
+    }
+
+    /// The tensor stencil: offsets 1, w − 2, w − 1, w (and the diagonal) only, w ≥ 4.
+    #[test]
+    fn the_tensor_stencil_is_four_offsets() {
+        assert!(is_tensor_stencil([12, 1, 0, 11, 10, 12, 1], 12));
+        assert!(is_tensor_stencil([1, 11], 12));
+        assert!(!is_tensor_stencil([1, 9], 12));
+        assert!(!is_tensor_stencil([1, 13], 12));
+        assert!(!is_tensor_stencil([1, 2, 3], 3));
     }
 
     #[test]

@@ -34,7 +34,8 @@
 use std::sync::Arc;
 
 use super::band::{
-    band_cholesky, band_residual_rows, band_solve, band_solve_pair, masked_rows, max_abs,
+    band_cholesky, band_residual_rows, band_solve, band_solve_pair, is_tensor_stencil, masked_rows,
+    max_abs,
 };
 use super::cpu::{madd, with_avx2_twin};
 use super::mesh::{gauss_points, shape, shape_derivatives, Mesh, NO_DOF};
@@ -455,6 +456,9 @@ impl ReynoldsSystem {
 struct BandSystem {
     n: usize,
     blocks: Arc<[Block]>,
+    /// Per block, whether its elements couple only the offsets of a tensor grid's
+    /// stencil below the diagonal ([`is_tensor_stencil`]; the residual's short rows).
+    tensor: Arc<[bool]>,
     /// Block of each internal unknown.
     unknown_block: Arc<[u32]>,
     mesh_to_internal: Arc<[u32]>,
@@ -769,6 +773,37 @@ fn gather_pairs(
     Ok([k_pairs, rhs_pairs])
 }
 
+/// Per block, whether the offsets ra − rb of the unknown pairs its elements couple (the
+/// entries of K the assembly's gather writes; the checks of [`gather_pairs`] hold here)
+/// are a tensor grid's stencil ([`is_tensor_stencil`]).
+fn tensor_stencils(
+    element_dofs: &[[u32; 4]],
+    blocks: &[Block],
+    unknown_block: &[u32],
+) -> Vec<bool> {
+    let mut offsets: Vec<Vec<usize>> = vec![Vec::new(); blocks.len()];
+    for dofs in element_dofs {
+        for a in 0..4 {
+            for b in 0..a {
+                let (ra, rb) = (dofs[a], dofs[b]);
+                if ra == NO_DOF || rb == NO_DOF {
+                    continue;
+                }
+                let (ra, rb) = (ra.max(rb) as usize, ra.min(rb) as usize);
+                let list = &mut offsets[unknown_block[ra] as usize];
+                if !list.contains(&(ra - rb)) {
+                    list.push(ra - rb);
+                }
+            }
+        }
+    }
+    blocks
+        .iter()
+        .zip(offsets)
+        .map(|(blk, list)| is_tensor_stencil(list, blk.width))
+        .collect()
+}
+
 pub(super) fn solve_error(what: impl std::fmt::Display) -> SkirtError {
     SkirtError::LinearSolve(what.to_string())
 }
@@ -957,6 +992,7 @@ impl BandSystem {
             element_patch.push(el.patch as u32);
         }
         let [k_pairs, rhs_pairs] = gather_pairs(&element_dofs, &blocks, &unknown_block)?;
+        let tensor = tensor_stencils(&element_dofs, &blocks, &unknown_block);
         // Runs along the fast direction: one band row, one unknown.
         let band_row = blocks.first().map_or(1, |b| b.stride() as u32);
         let k_gather = Gather::new(&k_pairs, band_row);
@@ -969,6 +1005,7 @@ impl BandSystem {
         Ok(Self {
             n,
             blocks: blocks.into(),
+            tensor: tensor.into(),
             unknown_block: unknown_block.into(),
             mesh_to_internal: mesh_to_internal.into(),
             element_dofs: element_dofs.into(),
@@ -1218,6 +1255,7 @@ impl BandSystem {
                     band_residual_rows(
                         k,
                         blk.width,
+                        self.tensor[bi],
                         &self.p[rows.clone()],
                         &self.b[rows.clone()],
                         &self.cavitated[rows.clone()],
@@ -1442,8 +1480,8 @@ impl BandSystem {
 /// with non-uniform steps, a target with six sources and single targets.
 #[cfg(test)]
 mod gather_tests {
-    use super::{BandSystem, Gather};
-    use crate::lubrication::mesh::Mesh;
+    use super::{tensor_stencils, BandSystem, Block, Gather};
+    use crate::lubrication::mesh::{Mesh, NO_DOF};
 
     fn values(n: usize, seed: u64) -> Vec<f64> {
         let mut x = seed;
@@ -1518,6 +1556,30 @@ mod gather_tests {
         pairs.extend((0..6).map(|k| (21, 50 + 3 * k)));
         pairs.extend([(22, 1), (30, 0), (35, 8)]);
         assert_eq!(check(&pairs, 5), [3, 1, 1, 1, 1, 1, 1, 1, 1, 1, 2]);
+    }
+
+    /// The skirt's arcs are tensor grids, so both blocks take the residual's stencil
+    /// rows; a stencil pattern that is not a tensor grid's does not.
+    #[test]
+    fn the_skirt_blocks_have_the_tensor_stencil() {
+        for (nc, na) in [(12, 20), (6, 10), (24, 40), (20, 12)] {
+            let mesh = Mesh::skirt(0.055, 0.0828, 1.0, nc, na);
+            let b = BandSystem::new(&mesh, 1.0, 0.7).unwrap();
+            assert_eq!(b.tensor.len(), b.blocks.len());
+            assert!(b.tensor.iter().all(|&t| t), "{nc} x {na}: {:?}", b.tensor);
+        }
+        let blocks = [Block {
+            start: 0,
+            len: 30,
+            width: 6,
+            base: 0,
+        }];
+        let unknown_block = vec![0u32; 30];
+        // Two elements of a grid with rows of 5 unknowns, and one coupling 0 and 3.
+        let grid = [[0, 1, 6, 5], [1, 2, 7, 6]];
+        assert_eq!(tensor_stencils(&grid, &blocks, &unknown_block), [true]);
+        let odd = [[0, 1, 6, 5], [0, 3, NO_DOF, NO_DOF]];
+        assert_eq!(tensor_stencils(&odd, &blocks, &unknown_block), [false]);
     }
 }
 
