@@ -56,8 +56,12 @@ impl<const N: usize> SmallLu<N> {
                 let l = row[k] * inv;
                 row[k] = l;
                 if l != 0.0 {
-                    for j in k + 1..N {
-                        row[j] -= l * pivot[j];
+                    // Every column, the update kept from k + 1 on: a loop of fixed
+                    // length, so whole vectors with a blend (the same operations on the
+                    // entries it keeps, so the same bits as the loop over k + 1..N).
+                    for j in 0..N {
+                        let updated = row[j] - l * pivot[j];
+                        row[j] = if j > k { updated } else { row[j] };
                     }
                 }
             }
