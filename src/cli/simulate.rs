@@ -236,17 +236,33 @@ pub fn run(args: &SimulateArgs) -> Result<(), String> {
     })
 }
 
-/// A drawer's share of the files: it takes plot numbers from `next` until none is left
-/// (the cycle's plots, [`CYCLE_PLOTS`], then the maps) and returns them with the files.
+/// The order the drawers take the plots in, longest first (so that the two end about
+/// together): friction.png (two panels), the maps (1200 × 560 px), then the other
+/// cycle plots (1000 × 380 px). Plot numbers: [`CYCLE_PLOTS`], then the maps.
+fn draw_order(maps: usize) -> Vec<usize> {
+    const FRICTION: usize = 3;
+    let n = CYCLE_PLOTS.len();
+    let rest = (0..n).filter(|&i| i != FRICTION);
+    std::iter::once(FRICTION)
+        .chain(n..n + maps)
+        .chain(rest)
+        .collect()
+}
+
+/// A drawer's share of the files: it takes turns from `next` until none is left (plot
+/// numbers in [`draw_order`]) and returns the plot numbers with the files.
 fn draw_files(
     out: &std::path::Path,
     d: &Drawing,
     next: &AtomicUsize,
 ) -> Result<Vec<(usize, PathBuf)>, String> {
     let maps = d.peak.as_ref().map_or(&[][..], |(_, m)| &m[..]);
+    let order = draw_order(maps.len());
     let mut written = Vec::new();
     loop {
-        let i = next.fetch_add(1, Ordering::Relaxed);
+        let Some(&i) = order.get(next.fetch_add(1, Ordering::Relaxed)) else {
+            return Ok(written);
+        };
         let path = if i < CYCLE_PLOTS.len() {
             plot_cycle_file(out, &d.samples, i).map_err(|e| e.to_string())?
         } else if let (Some((nodes, _)), Some((field, name, title))) =
@@ -322,4 +338,23 @@ fn report(
         plots.len(),
         out.display()
     );
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{draw_order, CYCLE_PLOTS};
+
+    /// Every plot once, friction.png (the one with two panels) first, then the maps.
+    #[test]
+    fn the_draw_order_is_every_plot_once_longest_first() {
+        for maps in [0, 2, 3] {
+            let order = draw_order(maps);
+            let mut sorted = order.clone();
+            sorted.sort_unstable();
+            let n = CYCLE_PLOTS.len();
+            assert_eq!(sorted, (0..n + maps).collect::<Vec<_>>());
+            assert_eq!(CYCLE_PLOTS[order[0]], "friction.png");
+            assert!(order[1..=maps].iter().all(|&i| i >= n), "{order:?}");
+        }
+    }
 }

@@ -155,81 +155,81 @@ pub fn write_node_map(
         )));
     }
     let scaled = |v: f64| (v - lo) / (hi - lo);
-    let root = BitMapBackend::new(path, (1200, 560)).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
-    let (main, bar) = root.split_horizontally(1080);
-    let main = main
-        .titled(title, ("sans-serif", 22))
-        .map_err(|e| err(e.to_string()))?;
-    let panels = main.split_evenly((1, 2));
-    for (arc, area) in panels.iter().enumerate() {
-        let arc_nodes: Vec<&FilmNode> = nodes.iter().filter(|n| n.arc == arc).collect();
-        if arc_nodes.is_empty() {
-            continue;
+    super::plots::draw_png(path, (1200, 560), |root| {
+        root.fill(&WHITE).map_err(|e| e.to_string())?;
+        let (main, bar) = root.split_horizontally(1080);
+        let main = main
+            .titled(title, ("sans-serif", 22))
+            .map_err(|e| e.to_string())?;
+        let panels = main.split_evenly((1, 2));
+        for (arc, area) in panels.iter().enumerate() {
+            let arc_nodes: Vec<&FilmNode> = nodes.iter().filter(|n| n.arc == arc).collect();
+            if arc_nodes.is_empty() {
+                continue;
+            }
+            let (alphas, ae) = edges(arc_nodes.iter().map(|n| n.alpha_rad.to_degrees()).collect());
+            let (ys, ye) = edges(arc_nodes.iter().map(|n| n.y_m * 1e3).collect());
+            let (x0, x1) = (ae[0], ae[ae.len() - 1]);
+            let (y0, y1) = (ye[0], ye[ye.len() - 1]);
+            let name = if arc == 0 {
+                "thrust arc"
+            } else {
+                "anti-thrust arc"
+            };
+            let mut chart = ChartBuilder::on(area)
+                .caption(name, ("sans-serif", 18))
+                .margin(10)
+                .x_label_area_size(40)
+                .y_label_area_size(60)
+                .build_cartesian_2d(x0..x1, y1..y0)
+                .map_err(|e| e.to_string())?;
+            chart
+                .configure_mesh()
+                .disable_mesh()
+                .x_desc("angle from +x [deg]")
+                .y_desc("depth below skirt top [mm]")
+                .draw()
+                .map_err(|e| e.to_string())?;
+            let locate =
+                |v: f64, grid: &[f64]| grid.iter().position(|g| (g - v).abs() < 1e-9).unwrap_or(0);
+            chart
+                .draw_series(arc_nodes.iter().map(|n| {
+                    let i = locate(n.alpha_rad.to_degrees(), &alphas);
+                    let j = locate(n.y_m * 1e3, &ys);
+                    let c = colour_on(field.stops(), scaled(field.value(n)));
+                    Rectangle::new([(ae[i], ye[j]), (ae[i + 1], ye[j + 1])], c.filled())
+                }))
+                .map_err(|e| e.to_string())?;
         }
-        let (alphas, ae) = edges(arc_nodes.iter().map(|n| n.alpha_rad.to_degrees()).collect());
-        let (ys, ye) = edges(arc_nodes.iter().map(|n| n.y_m * 1e3).collect());
-        let (x0, x1) = (ae[0], ae[ae.len() - 1]);
-        let (y0, y1) = (ye[0], ye[ye.len() - 1]);
-        let name = if arc == 0 {
-            "thrust arc"
-        } else {
-            "anti-thrust arc"
-        };
-        let mut chart = ChartBuilder::on(area)
-            .caption(name, ("sans-serif", 18))
-            .margin(10)
-            .x_label_area_size(40)
+        // Colour bar.
+        let mut cb = ChartBuilder::on(&bar)
+            .margin_top(60)
+            .margin_bottom(50)
+            .margin_right(10)
             .y_label_area_size(60)
-            .build_cartesian_2d(x0..x1, y1..y0)
-            .map_err(|e| err(e.to_string()))?;
-        chart
-            .configure_mesh()
+            .build_cartesian_2d(0.0..1.0, lo..hi)
+            .map_err(|e| e.to_string())?;
+        cb.configure_mesh()
             .disable_mesh()
-            .x_desc("angle from +x [deg]")
-            .y_desc("depth below skirt top [mm]")
+            .disable_x_axis()
+            .label_style(("sans-serif", 14))
+            .axis_desc_style(("sans-serif", 14))
+            .y_labels(6)
+            .y_desc(field.label())
             .draw()
-            .map_err(|e| err(e.to_string()))?;
-        let locate =
-            |v: f64, grid: &[f64]| grid.iter().position(|g| (g - v).abs() < 1e-9).unwrap_or(0);
-        chart
-            .draw_series(arc_nodes.iter().map(|n| {
-                let i = locate(n.alpha_rad.to_degrees(), &alphas);
-                let j = locate(n.y_m * 1e3, &ys);
-                let c = colour_on(field.stops(), scaled(field.value(n)));
-                Rectangle::new([(ae[i], ye[j]), (ae[i + 1], ye[j + 1])], c.filled())
-            }))
-            .map_err(|e| err(e.to_string()))?;
-    }
-    // Colour bar.
-    let mut cb = ChartBuilder::on(&bar)
-        .margin_top(60)
-        .margin_bottom(50)
-        .margin_right(10)
-        .y_label_area_size(60)
-        .build_cartesian_2d(0.0..1.0, lo..hi)
-        .map_err(|e| err(e.to_string()))?;
-    cb.configure_mesh()
-        .disable_mesh()
-        .disable_x_axis()
-        .label_style(("sans-serif", 14))
-        .axis_desc_style(("sans-serif", 14))
-        .y_labels(6)
-        .y_desc(field.label())
-        .draw()
-        .map_err(|e| err(e.to_string()))?;
-    let steps = 64;
-    cb.draw_series((0..steps).map(|k| {
-        let a = k as f64 / steps as f64;
-        let b = (k + 1) as f64 / steps as f64;
-        Rectangle::new(
-            [(0.0, lo + a * (hi - lo)), (1.0, lo + b * (hi - lo))],
-            colour_on(field.stops(), a + 0.5 / steps as f64).filled(),
-        )
-    }))
-    .map_err(|e| err(e.to_string()))?;
-    root.present().map_err(|e| err(e.to_string()))?;
-    Ok(())
+            .map_err(|e| e.to_string())?;
+        let steps = 64;
+        cb.draw_series((0..steps).map(|k| {
+            let a = k as f64 / steps as f64;
+            let b = (k + 1) as f64 / steps as f64;
+            Rectangle::new(
+                [(0.0, lo + a * (hi - lo)), (1.0, lo + b * (hi - lo))],
+                colour_on(field.stops(), a + 0.5 / steps as f64).filled(),
+            )
+        }))
+        .map_err(|e| e.to_string())?;
+        Ok(())
+    })
 }
 
 #[cfg(test)]

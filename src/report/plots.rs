@@ -147,21 +147,55 @@ pub fn load_fonts() {
     let _ = ("sans-serif", 22).into_font().box_size("0");
 }
 
-/// Writes stacked panels sharing an x label to `path` (PNG, 1000 px wide).
-pub fn write_panels(path: &Path, x_label: &str, panels: &[Panel]) -> Result<(), PlotError> {
+/// Draws with `draw` on an RGB bitmap of `size` pixels and writes it to `path` as PNG
+/// ([`write_png`]).
+pub(super) fn draw_png(
+    path: &Path,
+    size: (u32, u32),
+    draw: impl FnOnce(&DrawingArea<BitMapBackend, plotters::coord::Shift>) -> Result<(), String>,
+) -> Result<(), PlotError> {
     let err = |reason: String| PlotError {
         path: path.display().to_string(),
         reason,
     };
-    let height = 380 * panels.len().max(1) as u32;
-    let root = BitMapBackend::new(path, (1000, height)).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
-    let areas = root.split_evenly((panels.len().max(1), 1));
-    for (area, p) in areas.iter().zip(panels) {
-        draw_panel(area, p.title, x_label, p.y_label, &p.series).map_err(err)?;
+    let mut rgb = vec![0u8; 3 * size.0 as usize * size.1 as usize];
+    {
+        let root = BitMapBackend::with_buffer(&mut rgb, size).into_drawing_area();
+        draw(&root).map_err(err)?;
+        root.present().map_err(|e| err(e.to_string()))?;
     }
-    root.present().map_err(|e| err(e.to_string()))?;
-    Ok(())
+    write_png(path, &rgb, size).map_err(err)
+}
+
+/// Writes an RGB8 bitmap to `path` as PNG: image's encoder at its fast compression, as
+/// plotters' own file backend uses it, but with the Paeth filter on every row instead of
+/// the adaptive choice, which filters every row five times to keep the best. On
+/// `piston simulate`'s seven plots that took 88 M of the encoding's instructions; Paeth
+/// alone saves 56 M of the run's and makes the files 2.4–4.1 % larger (Sub: 2.4×, Up:
+/// 3.6× larger).
+fn write_png(path: &Path, rgb: &[u8], size: (u32, u32)) -> Result<(), String> {
+    use image::codecs::png::{CompressionType, FilterType, PngEncoder};
+    use image::ImageEncoder;
+    let filter = FilterType::Paeth;
+    let file = std::fs::File::create(path).map_err(|e| e.to_string())?;
+    let mut out = std::io::BufWriter::new(file);
+    PngEncoder::new_with_quality(&mut out, CompressionType::Fast, filter)
+        .write_image(rgb, size.0, size.1, image::ColorType::Rgb8)
+        .map_err(|e| e.to_string())?;
+    std::io::Write::flush(&mut out).map_err(|e| e.to_string())
+}
+
+/// Writes stacked panels sharing an x label to `path` (PNG, 1000 px wide).
+pub fn write_panels(path: &Path, x_label: &str, panels: &[Panel]) -> Result<(), PlotError> {
+    let height = 380 * panels.len().max(1) as u32;
+    draw_png(path, (1000, height), |root| {
+        root.fill(&WHITE).map_err(|e| e.to_string())?;
+        let areas = root.split_evenly((panels.len().max(1), 1));
+        for (area, p) in areas.iter().zip(panels) {
+            draw_panel(area, p.title, x_label, p.y_label, &p.series)?;
+        }
+        Ok(())
+    })
 }
 
 /// The files of [`plot_cycle`], in its order.
@@ -246,4 +280,37 @@ pub fn plot_cycle_file(
     let path = dir.join(CYCLE_PLOTS[index]);
     write_panels(&path, "crank angle [deg] (firing TDC at 360)", &panels)?;
     Ok(path)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The PNG holds exactly the drawn bitmap (lossless, whatever the filter), at its size.
+    #[test]
+    fn png_files_decode_to_the_drawn_pixels() {
+        let dir = std::env::temp_dir().join(format!("piston_png_{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("p.png");
+        let size = (64u32, 40u32);
+        let rgb: Vec<u8> = (0..3 * 64 * 40).map(|i| ((i * 37) % 251) as u8).collect();
+        write_png(&path, &rgb, size).unwrap();
+        let back = image::open(&path).unwrap().to_rgb8();
+        assert_eq!(back.dimensions(), size);
+        assert_eq!(back.as_raw(), &rgb);
+        // A drawing through `draw_png`: white with one red pixel.
+        draw_png(&path, size, |root| {
+            root.fill(&WHITE).map_err(|e| e.to_string())?;
+            root.draw_pixel((3, 2), &RED).map_err(|e| e.to_string())
+        })
+        .unwrap();
+        let back = image::open(&path).unwrap().to_rgb8();
+        assert_eq!(back.get_pixel(3, 2).0, [255, 0, 0]);
+        assert_eq!(back.get_pixel(4, 2).0, [255, 255, 255]);
+        // An unwritable path is an error naming it, not a panic.
+        let bad = dir.join("missing").join("p.png");
+        let e = draw_png(&bad, size, |_| Ok(())).unwrap_err();
+        assert!(e.path.contains("missing"), "{e:?}");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 }
