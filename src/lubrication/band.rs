@@ -75,6 +75,31 @@ pub(super) fn max_abs(v: &[f64]) -> f64 {
     acc[0].max(acc[1]).max(acc[2].max(acc[3]))
 }
 
+/// max(0, max v_i) (0 for an empty slice; NaN entries are ignored), in four interleaved
+/// lanes like [`max_abs`]: the value of `v.iter().fold(0.0, |m, &x| m.max(x))` without
+/// its chain of dependent maxima (one per entry, a few cycles each). The maximum is
+/// exact, so the lanes give the same value; of equal values the first is kept, so a
+/// zero maximum is +0 (where `f64::max` may return either zero).
+#[inline(always)]
+pub(super) fn max_from_zero(v: &[f64]) -> f64 {
+    let mut acc = [0.0f64; 4];
+    let mut quads = v.chunks_exact(4);
+    for q in &mut quads {
+        for (a, &x) in acc.iter_mut().zip(q) {
+            *a = if x > *a { x } else { *a };
+        }
+    }
+    for (a, &x) in acc.iter_mut().zip(quads.remainder()) {
+        *a = if x > *a { x } else { *a };
+    }
+    let (a, b) = (acc[0].max(acc[1]), acc[2].max(acc[3]));
+    if b > a {
+        b
+    } else {
+        a
+    }
+}
+
 /// A half-bandwidth: `W` if nonzero (compile-time), else the run-time `w`.
 #[derive(Clone, Copy)]
 struct Width<const W: usize>(usize);
@@ -774,6 +799,44 @@ pub(super) fn band_residual_dyn<const F: bool>(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The lanes' maximum from zero is the running `f64::max` from 0 for every length
+    /// and value, NaN (ignored), ±0 and ±∞ included, and +0 when no entry is positive.
+    #[test]
+    fn max_from_zero_is_the_running_maximum() {
+        let values = [
+            0.0,
+            -0.0,
+            1.5,
+            -2.0,
+            f64::NAN,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            3e-300,
+            7.25,
+            7.25,
+            -1e300,
+        ];
+        let mut seed = 0x2545f4914f6cdd1du64;
+        for len in 0..40usize {
+            for _ in 0..50 {
+                let v: Vec<f64> = (0..len)
+                    .map(|_| {
+                        seed ^= seed << 13;
+                        seed ^= seed >> 7;
+                        seed ^= seed << 17;
+                        values[(seed % values.len() as u64) as usize]
+                    })
+                    .collect();
+                let want = v.iter().fold(0.0f64, |m, &x| m.max(x));
+                let got = max_from_zero(&v);
+                assert_eq!(got, want, "{v:?}");
+                if want == 0.0 {
+                    assert_eq!(got.to_bits(), 0.0f64.to_bits(), "{v:?}");
+                }
+            }
+        }
+    }
 
     /// The lanes' maximum is the running `f64::max` of |v| from 0 for every length and
     /// value, NaN (ignored), ±0 and ±∞ included.

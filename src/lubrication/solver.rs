@@ -28,6 +28,7 @@ use nalgebra::DMatrix;
 
 use thiserror::Error;
 
+use super::band::max_from_zero;
 use super::contact::GreenwoodTripp;
 use super::cpu::madd;
 use super::ehd::{
@@ -1495,7 +1496,7 @@ impl FilmSolver {
         };
         let stats = self.last_stats;
         let [film] = self.reynolds_pressure_loads(|s| [s.pressure()]);
-        let max_p = self.system.pressure().iter().fold(0.0f64, |m, &v| m.max(v));
+        let max_p = max_from_zero(self.system.pressure());
         let free = self.system.dof_count();
         let load = SkirtLoad {
             lateral_force_n: film.lateral_n + free_load.lateral_n,
@@ -1592,7 +1593,7 @@ impl FilmSolver {
         let moment_free = f0.moment_nm
             + (scale - 1.0) * moment_shear
             + (slide_ratio - 1.0) * (-self.boundary_friction * sliding(u0)) * moment_contact;
-        let max_p = self.system.pressure().iter().fold(0.0f64, |m, &v| m.max(v));
+        let max_p = max_from_zero(self.system.pressure());
         let free = self.system.dof_count();
         let load = SkirtLoad {
             lateral_force_n: film.lateral_n + f0.lateral_n,
