@@ -57,47 +57,39 @@ pub(super) fn dot_f<const F: bool>(a: &[f64], b: &[f64]) -> f64 {
 /// [`super::cpu`]); the maximum is exact, so every instance gives the same value.
 #[inline(always)]
 pub(super) fn max_abs(v: &[f64]) -> f64 {
-    let mut acc = [0.0f64; 4];
-    let mut quads = v.chunks_exact(4);
-    // `if |x| > a { a = |x| }` is `a.max(|x|)` for every x (a NaN |x| leaves a as it
-    // is, as `max` does; a is never NaN), but compiles to one vector maximum instead of
-    // a maximum with NaN fix-ups.
-    for q in &mut quads {
-        for (a, &x) in acc.iter_mut().zip(q) {
-            let m = x.abs();
-            *a = if m > *a { m } else { *a };
-        }
-    }
-    for (a, &x) in acc.iter_mut().zip(quads.remainder()) {
-        let m = x.abs();
-        *a = if m > *a { m } else { *a };
-    }
-    acc[0].max(acc[1]).max(acc[2].max(acc[3]))
+    lane_max(v, f64::abs)
 }
 
 /// max(0, max v_i) (0 for an empty slice; NaN entries are ignored), in four interleaved
 /// lanes like [`max_abs`]: the value of `v.iter().fold(0.0, |m, &x| m.max(x))` without
 /// its chain of dependent maxima (one per entry, a few cycles each). The maximum is
-/// exact, so the lanes give the same value; of equal values the first is kept, so a
-/// zero maximum is +0 (where `f64::max` may return either zero).
+/// exact, so the lanes give the same value; a zero maximum is +0 (where `f64::max` may
+/// return either zero).
 #[inline(always)]
 pub(super) fn max_from_zero(v: &[f64]) -> f64 {
+    lane_max(v, |x| x)
+}
+
+/// max(0, max f(v_i)) in four lanes, each starting at +0 and taking a value only if it is
+/// larger, so a lane is never NaN, negative or −0.
+#[inline(always)]
+fn lane_max(v: &[f64], f: impl Fn(f64) -> f64) -> f64 {
     let mut acc = [0.0f64; 4];
     let mut quads = v.chunks_exact(4);
+    // `if f > a { a = f }` is `a.max(f)` for every value (a NaN leaves a as it is, as
+    // `max` does; a is never NaN), but compiles to one vector maximum instead of a
+    // maximum with NaN fix-ups.
     for q in &mut quads {
         for (a, &x) in acc.iter_mut().zip(q) {
-            *a = if x > *a { x } else { *a };
+            let m = f(x);
+            *a = if m > *a { m } else { *a };
         }
     }
     for (a, &x) in acc.iter_mut().zip(quads.remainder()) {
-        *a = if x > *a { x } else { *a };
+        let m = f(x);
+        *a = if m > *a { m } else { *a };
     }
-    let (a, b) = (acc[0].max(acc[1]), acc[2].max(acc[3]));
-    if b > a {
-        b
-    } else {
-        a
-    }
+    acc[0].max(acc[1]).max(acc[2].max(acc[3]))
 }
 
 /// A half-bandwidth: `W` if nonzero (compile-time), else the run-time `w`.
@@ -904,17 +896,34 @@ mod tests {
         }
     }
 
-    /// A symmetric positive definite band (diagonally dominant, with some exact zeros
-    /// inside the band and some identity rows), deterministic from `seed`.
-    fn band_matrix(len: usize, w: usize, seed: u64) -> (Vec<f64>, Vec<bool>) {
-        let stride = w + 1;
+    /// Uniform numbers in [0, 1) from `seed` (a linear congruential generator).
+    fn uniform(seed: u64) -> impl FnMut() -> f64 {
         let mut s = seed;
-        let mut next = || {
+        move || {
             s = s
                 .wrapping_mul(6364136223846793005)
                 .wrapping_add(1442695040888963407);
             ((s >> 11) as f64) / ((1u64 << 53) as f64)
-        };
+        }
+    }
+
+    /// Runs `$check::<F>(true)` (the dispatched instances) with `F` whether the
+    /// instances this CPU runs fuse their multiply-adds (AVX2 + FMA).
+    macro_rules! on_this_cpu {
+        ($check:ident) => {{
+            if super::super::cpu::avx2_fma() {
+                $check::<true>(true);
+            } else {
+                $check::<false>(true);
+            }
+        }};
+    }
+
+    /// A symmetric positive definite band (diagonally dominant, with some exact zeros
+    /// inside the band and some identity rows), deterministic from `seed`.
+    fn band_matrix(len: usize, w: usize, seed: u64) -> (Vec<f64>, Vec<bool>) {
+        let stride = w + 1;
+        let mut next = uniform(seed);
         let identity: Vec<bool> = (0..len).map(|_| next() < 0.15).collect();
         let mut k = vec![0.0; len * stride];
         for r in 0..len {
@@ -1160,13 +1169,7 @@ mod tests {
     fn stencil_matrix(len: usize, w: usize, seed: u64) -> Vec<f64> {
         let stride = w + 1;
         let offsets = [1, w - 2, w - 1, w];
-        let mut s = seed;
-        let mut next = || {
-            s = s
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            ((s >> 11) as f64) / ((1u64 << 53) as f64)
-        };
+        let mut next = uniform(seed);
         let mut k = vec![0.0; len * stride];
         for r in 0..len {
             for d in offsets {
@@ -1245,11 +1248,7 @@ mod tests {
         }
         assert!(check::<false>(false) > 10_000);
         assert!(check::<true>(false) > 10_000);
-        if super::super::cpu::avx2_fma() {
-            check::<true>(true);
-        } else {
-            check::<false>(true);
-        }
+        on_this_cpu!(check);
     }
 
     /// The tensor stencil: offsets 1, w − 2, w − 1, w (and the diagonal) only, w ≥ 4.
@@ -1272,11 +1271,7 @@ mod tests {
     /// baseline) against the run-time path of the same arithmetic.
     #[test]
     fn the_instances_this_cpu_runs_are_bit_for_bit_the_run_time_path() {
-        if super::super::cpu::avx2_fma() {
-            check_every_width::<true>(true);
-        } else {
-            check_every_width::<false>(true);
-        }
+        on_this_cpu!(check_every_width);
     }
 
     /// Fused and separate multiply-adds agree to round-off (the factor, the solve).
