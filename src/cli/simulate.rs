@@ -240,13 +240,11 @@ pub fn run(args: &SimulateArgs) -> Result<(), String> {
 /// together): friction.png (two panels), the maps (1200 × 560 px), then the other
 /// cycle plots (1000 × 380 px). Plot numbers: [`CYCLE_PLOTS`], then the maps.
 fn draw_order(maps: usize) -> Vec<usize> {
-    const FRICTION: usize = 3;
     let n = CYCLE_PLOTS.len();
-    let rest = (0..n).filter(|&i| i != FRICTION);
-    std::iter::once(FRICTION)
-        .chain(n..n + maps)
-        .chain(rest)
-        .collect()
+    let two_panels = |i: &usize| CYCLE_PLOTS[*i] == "friction.png";
+    let first = (0..n).filter(two_panels);
+    let rest = (0..n).filter(|i| !two_panels(i));
+    first.chain(n..n + maps).chain(rest).collect()
 }
 
 /// A drawer's share of the files: it takes turns from `next` until none is left (plot

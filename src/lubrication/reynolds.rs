@@ -773,34 +773,21 @@ fn gather_pairs(
     Ok([k_pairs, rhs_pairs])
 }
 
-/// Per block, whether the offsets ra − rb of the unknown pairs its elements couple (the
-/// entries of K the assembly's gather writes; the checks of [`gather_pairs`] hold here)
-/// are a tensor grid's stencil ([`is_tensor_stencil`]).
-fn tensor_stencils(
-    element_dofs: &[[u32; 4]],
-    blocks: &[Block],
-    unknown_block: &[u32],
-) -> Vec<bool> {
-    let mut offsets: Vec<Vec<usize>> = vec![Vec::new(); blocks.len()];
-    for dofs in element_dofs {
-        for a in 0..4 {
-            for b in 0..a {
-                let (ra, rb) = (dofs[a], dofs[b]);
-                if ra == NO_DOF || rb == NO_DOF {
-                    continue;
-                }
-                let (ra, rb) = (ra.max(rb) as usize, ra.min(rb) as usize);
-                let list = &mut offsets[unknown_block[ra] as usize];
-                if !list.contains(&(ra - rb)) {
-                    list.push(ra - rb);
-                }
-            }
-        }
-    }
+/// Per block, whether the entries of K the assembly's gather writes (`k_pairs`' targets,
+/// slot w − d of a row for offset d; every other slot stays +0) are a tensor grid's
+/// stencil ([`is_tensor_stencil`]).
+fn tensor_stencils(k_pairs: &[(u32, u32)], blocks: &[Block]) -> Vec<bool> {
     blocks
         .iter()
-        .zip(offsets)
-        .map(|(blk, list)| is_tensor_stencil(list, blk.width))
+        .map(|blk| {
+            let span = blk.base..blk.base + blk.len * blk.stride();
+            let offsets = k_pairs
+                .iter()
+                .map(|&(t, _)| t as usize)
+                .filter(|t| span.contains(t))
+                .map(|t| blk.width - (t - blk.base) % blk.stride());
+            is_tensor_stencil(offsets, blk.width)
+        })
         .collect()
 }
 
@@ -992,7 +979,7 @@ impl BandSystem {
             element_patch.push(el.patch as u32);
         }
         let [k_pairs, rhs_pairs] = gather_pairs(&element_dofs, &blocks, &unknown_block)?;
-        let tensor = tensor_stencils(&element_dofs, &blocks, &unknown_block);
+        let tensor = tensor_stencils(&k_pairs, &blocks);
         // Runs along the fast direction: one band row, one unknown.
         let band_row = blocks.first().map_or(1, |b| b.stride() as u32);
         let k_gather = Gather::new(&k_pairs, band_row);
@@ -1480,7 +1467,7 @@ impl BandSystem {
 /// with non-uniform steps, a target with six sources and single targets.
 #[cfg(test)]
 mod gather_tests {
-    use super::{tensor_stencils, BandSystem, Block, Gather};
+    use super::{gather_pairs, tensor_stencils, BandSystem, Block, Gather};
     use crate::lubrication::mesh::{Mesh, NO_DOF};
 
     fn values(n: usize, seed: u64) -> Vec<f64> {
@@ -1577,9 +1564,13 @@ mod gather_tests {
         let unknown_block = vec![0u32; 30];
         // Two elements of a grid with rows of 5 unknowns, and one coupling 0 and 3.
         let grid = [[0, 1, 6, 5], [1, 2, 7, 6]];
-        assert_eq!(tensor_stencils(&grid, &blocks, &unknown_block), [true]);
+        let stencil = |elements: &[[u32; 4]]| {
+            let [k_pairs, _] = gather_pairs(elements, &blocks, &unknown_block).unwrap();
+            tensor_stencils(&k_pairs, &blocks)
+        };
+        assert_eq!(stencil(&grid), [true]);
         let odd = [[0, 1, 6, 5], [0, 3, NO_DOF, NO_DOF]];
-        assert_eq!(tensor_stencils(&odd, &blocks, &unknown_block), [false]);
+        assert_eq!(stencil(&odd), [false]);
     }
 }
 

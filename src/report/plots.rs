@@ -171,15 +171,14 @@ pub(super) fn draw_png(
 /// plotters' own file backend uses it, but with the Paeth filter on every row instead of
 /// the adaptive choice, which filters every row five times to keep the best. On
 /// `piston simulate`'s seven plots that took 88 M of the encoding's instructions; Paeth
-/// alone saves 56 M of the run's and makes the files 2.4–4.1 % larger (Sub: 2.4×, Up:
-/// 3.6× larger).
+/// alone saves 56 M of the run's and makes each file 2.4–4.1 % larger (Sub made the seven
+/// together 2.4×, Up 3.6× larger).
 fn write_png(path: &Path, rgb: &[u8], size: (u32, u32)) -> Result<(), String> {
     use image::codecs::png::{CompressionType, FilterType, PngEncoder};
     use image::ImageEncoder;
-    let filter = FilterType::Paeth;
     let file = std::fs::File::create(path).map_err(|e| e.to_string())?;
     let mut out = std::io::BufWriter::new(file);
-    PngEncoder::new_with_quality(&mut out, CompressionType::Fast, filter)
+    PngEncoder::new_with_quality(&mut out, CompressionType::Fast, FilterType::Paeth)
         .write_image(rgb, size.0, size.1, image::ColorType::Rgb8)
         .map_err(|e| e.to_string())?;
     std::io::Write::flush(&mut out).map_err(|e| e.to_string())
